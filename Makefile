@@ -76,11 +76,14 @@ $(DEMO_DIR)/report/index.html: $(CASES_DIR)/CasePoiseuille/CasePoiseuille_Def.xm
 endif
 
 # -- validation -----------------------------------------------------------------------------------------------------
+# both rewrite their table in README.md (the block between the validation-table markers)
+README_TABLE ?= README.md
+
 validate: $(STAMP)
-	$(BIN)/nnpost validate --out $(OUT)
+	$(BIN)/nnpost validate --out $(OUT) --readme $(README_TABLE)
 
 validate-quick: $(STAMP)
-	$(BIN)/nnpost validate --quick --out $(OUT)
+	$(BIN)/nnpost validate --quick --out $(OUT) --readme $(README_TABLE)
 
 convergence: $(STAMP)
 	@test -n "$(CASE)" || { echo "usage: make convergence CASE=CaseNewtonianPoiseuille" >&2; exit 2; }

@@ -244,9 +244,14 @@ def report(dirout, outdir, compare_dir, kind, overrides, part):
 @click.option("--out", "outdir", default="out", show_default=True, type=click.Path(file_okay=False),
               help="the runs' root (out/<Case>/) and where validation/ goes")
 @click.option("--cases", "cases_dir", default="cases", show_default=True, type=click.Path(file_okay=False))
-def validate(quick, only, no_run, conv, outdir, cases_dir):
+@click.option("--readme", default=None, type=click.Path(dir_okay=False),
+              help="also write the table into this markdown file, between its generated-table markers")
+def validate(quick, only, no_run, conv, outdir, cases_dir, readme):
     """Run the validation set -> OUT/validation/{index.html,summary.json,table.md} (postprocess.validate)."""
     from . import validate as val
+
+    if readme and (only or conv):
+        raise NnsphError("--readme takes the whole validation set: not with --only or --convergence")
 
     if conv:
         res = val.convergence(conv, outdir, cases_dir, run=not no_run)
@@ -257,6 +262,8 @@ def validate(quick, only, no_run, conv, outdir, cases_dir):
         return
     names = [n.strip() for n in only.split(",")] if only else None
     summary = val.validate(quick=quick, out=outdir, cases_dir=cases_dir, only=names, run=not no_run)
+    if readme:
+        val.update_readme(readme, summary)
     click.echo(val.table_markdown(summary), nl=False)
     click.echo(str(Path(outdir) / "validation" / "index.html"))
 

@@ -8,6 +8,9 @@ Cases (built with gencase from ``cases/``, the DualSPHysics peer set-ups of ``re
   h = √2·dp, run to t = 0.05 s. DualSPHysics 5.0 CPU, 2 threads, this machine: 1.35 M particle-steps/s.
 - ``PoiseuilleNewtHBPMorris``: 4,600 particles, Newtonian phase through the Morris operator, to t = 0.02 s.
   DualSPHysics: 4,600 × 1,412 steps in 7.53 s = 0.86 M particle-steps/s.
+- ``PoiseuilleBinghamHBPMorris`` / ``PoiseuilleBinghamHBP``: the same channel with the Bingham phase (τ_y 1e-4,
+  m 1), FDA gradient, Morris / stress-divergence operator (nnsph: the pair-stress form), to t = 0.02 s.
+  DualSPHysics: 0.85 M / 0.70 M particle-steps/s (issue 4's targets).
 
 For each: particles, steps, wall time, particle-steps/s, pair interactions/s (pairs within 2h evaluated per force
 pass — a Symplectic step makes two passes), bytes of solver arrays per particle. JIT compilation is excluded (a
@@ -43,6 +46,11 @@ CASES = {
     "CaseDamBreak2D": {"tmax": 0.05, "peer": 1.35e6, "peer_note": "DualSPHysics 5.0 CPU, 2 threads"},
     "PoiseuilleNewtHBPMorris": {"tmax": 0.02, "peer": 4600 * 1412 / 7.53, "peer_note": "DualSPHysics NN 5.0 CPU, "
                                                                                         "2 threads (Morris)"},
+    # issue 4's speed targets: the Bingham Poiseuille, FDA gradient, Morris and SPH-stress operators
+    "PoiseuilleBinghamHBPMorris": {"tmax": 0.02, "peer": 4600 * 1754 / 9.48,
+                                   "peer_note": "DualSPHysics NN 5.0 CPU, 2 threads (FDA + Morris)"},
+    "PoiseuilleBinghamHBP": {"tmax": 0.02, "peer": 4600 * 1755 / 11.55,
+                             "peer_note": "DualSPHysics NN 5.0 CPU, 2 threads (FDA + SPH stress; 11.4-11.7 s)"},
 }
 
 

@@ -552,13 +552,16 @@ def reduce_forces(bace, bar, bdd, bflag, bsh, m, ph, img, vel, nph, gravity, dim
 
 
 @njit(cache=True, parallel=True)
-def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, nph, pmass, law, src, gamma_dot,
-                  eta, sten):
+def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, nph, pmass, law, gnorm, src,
+                  gamma_dot, eta, sten):
     """Apparent viscosity of every particle from the SPH velocity gradient (DualSPHysics VelocityGradientType 2).
 
-    For each real fluid particle: (∇v)_ab = Σ_j (m_j/ρ_j) (v_j - v_i)_a (∇_iW_ij)_b over the full stencil (boundary
-    neighbours at their own, wall, velocity), γ̇_i = sqrt(2 D:D) (:func:`nnsph.rheology.shear_rate_from_gradient`)
-    and η_i = :func:`nnsph.rheology.eta_app` (γ̇_i; the law of its phase, row ``law[ph_i]`` = (K, τ_y, m, n, τ_max,
+    For each real fluid particle: (∇v)_ab = gnorm Σ_j (m_j/ρ_j) (v_j - v_i)_a (∇_iW_ij)_b over the full stencil
+    (boundary neighbours at their own, wall, velocity), gnorm = 1/c with c the lattice factor of
+    :func:`nnsph.kernels.laplacian_lattice_factor` (on the lattice Σ_j V_j (x_j - x_i)⊗∇_iW_ij = cI, 0.9922 at
+    h = √2·dp: normalised, the gradient is exact for a linear field on the initial lattice, as the pressure
+    gradient; docs/rheology.md), γ̇_i = sqrt(2 D:D) (:func:`nnsph.rheology.shear_rate_from_gradient`) and
+    η_i = :func:`nnsph.rheology.eta_app` (γ̇_i; the law of its phase, row ``law[ph_i]`` = (K, τ_y, m, n, τ_max,
     Bi_multi, cap)), kinematic [m²/s]. Periodic images copy γ̇ and η of their real particle (``src``: scratch of
     length max idp + 1). Boundary particles get η = 0 (the viscous terms use η_j = η_i at walls). ``sten`` (m × 6:
     xx, yy, zz, xy, xz, yz) receives the specific viscous stress S_i = τ_i/ρ_i = 2 η_i D_i [m²/s²] (0 for boundary
@@ -618,6 +621,9 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
                     g[2, 0] += vf * dvz * dx
                     g[2, 1] += vf * dvz * dy
                     g[2, 2] += vf * dvz * dz
+        for a in range(3):
+            for b in range(3):
+                g[a, b] *= gnorm        # the lattice normalisation (docstring)
         gd = shear_rate_from_gradient(g)
         k = ph[i]
         gamma_dot[i] = gd

@@ -346,7 +346,7 @@ class Simulation:
         m = p.m
         interactions.rheology_pass(self.opts.kernel, p.pos, p.vel, p.rho, p.ph, p.img, p.idp, m, self.cbeg,
                                    self.grid.n, self.grid.reach, self.kc, self.nph, self.tab.mass, self.law,
-                                   self.src, self.gdot, p.eta, self._sten_out())
+                                   float(self.prm[interactions.P_PNORM]), self.src, self.gdot, p.eta, self._sten_out())
         self._set_eta_max(float(p.eta[:m].max()) if m else 0.0)
 
     def _sten_out(self) -> np.ndarray:
@@ -539,7 +539,8 @@ class Simulation:
             # Newtonian phases: the same SPH-gradient pass (its η is the phase's ν; the next evaluation resets η)
             interactions.rheology_pass(self.opts.kernel, p.pos, p.vel, p.rho, p.ph, p.img, p.idp, m, self.cbeg,
                                        self.grid.n, self.grid.reach, self.kc, self.nph, tab.mass, self.law,
-                                       self.src, self.gdot, p.eta, self._sten_out())
+                                       float(self.prm[interactions.P_PNORM]), self.src, self.gdot, p.eta,
+                                       self._sten_out())
             out["shear_rate"] = self.gdot[k].copy()
         if self.implicit:
             out["visc_acc"] = self.visc_solver.acc[idp]

@@ -43,7 +43,8 @@ def _shear_layer(phase, rate=0.5, dp=0.02, n=24, params=None):
 @pytest.mark.parametrize("law", [BINGHAM, dict(visco=1e-2, tau_yield=1e-3, hbp_m=20.0, hbp_n=0.5),
                                  dict(visco=1e-2, hbp_n=1.5), dict(visco=1e-2, tau_max=1e-3, bi_multi=5.0)])
 def test_prepass_shear_rate_and_law(law):
-    """Linear shear u = A z: interior γ̇ = A (to the lattice consistency of the SPH gradient, < 1.5 %), η_i is
+    """Linear shear u = A z: interior γ̇ = A (the SPH gradient divided by its lattice factor is exact on the lattice;
+    float32 velocities), η_i is
     exactly nnsph.rheology.eta_app(γ̇_i) of the phase (float32 storage), periodic images carry their particle's η."""
     A = 0.5
     ph = _phase(**law)
@@ -60,7 +61,7 @@ def test_prepass_shear_rate_and_law(law):
     inner = real & (z > z.min() + 2 * h) & (z < z.max() - 2 * h)
     gd = sim.gdot[:m]
     assert inner.sum() > 100
-    assert np.allclose(gd[inner], A, rtol=0.015), (gd[inner].min(), gd[inner].max())
+    assert np.allclose(gd[inner], A, rtol=1e-5), (gd[inner].min(), gd[inner].max())
     K, ty, mm, nn, tmax, bm, cap = rheology.phase_law(ph)
     ref = rheology.eta_app_np(gd[real], K, ty, mm, nn, tmax, bm, cap).astype(np.float32)
     assert np.array_equal(p.eta[:m][real], ref)
@@ -69,6 +70,52 @@ def test_prepass_shear_rate_and_law(law):
     imgs = np.nonzero(~real)[0]
     assert imgs.size > 0
     assert all(p.eta[i] == src[int(p.idp[i])] for i in imgs)
+
+
+def _wall_shear_layer(phase, rate, dp=0.02, n=16, params=None):
+    """Linear shear u = rate·z over a DBC wall: boundary rows at z = 0, -dp, -2dp (u = 0, the wall at z = 0),
+    fluid rows at z = dp … n·dp, periodic in x."""
+    p = {"RheologyTreatment": 2, "ViscoTreatment": 2, "Visco": 0.0, "RelaxationDt": 1.0, "XPeriodicIncZ": 0.0,
+         "VelocityGradientType": 2}
+    p.update(params or {})
+    case = make_case(name="WallShear", dp=dp, cs0=10.0, gravity=(0, 0, 0), parameters=p, phases=[phase],
+                     domain=((0.0, 0.0, -1.0), (n * dp, 0.0, 2.0)))
+    wall = lattice((0.5 * dp, 0, -2 * dp), ((n - 0.5) * dp, 0, 0.0), dp)
+    fluid = lattice((0.5 * dp, 0, dp), ((n - 0.5) * dp, 0, n * dp), dp)
+    vel = np.zeros_like(fluid)
+    vel[:, 0] = rate * fluid[:, 2]
+    return build(case, [{"kind": "fixed", "pos": wall}, {"kind": "fluid", "pos": fluid, "vel": vel}])
+
+
+def test_prepass_and_implicit_sweep_read_the_same_shear_rate():
+    """Linear shear over a DBC wall: the explicit pre-pass and the implicit step's sweep compute the same
+    (lattice-normalised) SPH gradient — γ̇ equal to float32 round-off on every row — and it is exact (A) on the rows
+    beyond the wall's reach. Next to the wall the DBC rows (u = 0 where the profile continues negative) make it read
+    low: documented, not corrected (docs/rheology.md: a renormalised fluid-only gradient there was tried and is
+    worse on curved profiles)."""
+    A = 0.5
+    gd = {}
+    for integration in ("explicit", "implicit"):
+        case, snap = _wall_shear_layer(_phase(**BINGHAM), rate=A, params={"ViscousIntegration": integration})
+        sim = _sim(case, snap)
+        sim.sort()
+        if integration == "implicit":
+            assert sim.visc_solver is not None
+            sim.visc_solver.build(sim)
+        else:
+            sim.update_viscosity()
+        p = sim.p
+        real = (p.img[: p.m] == 0) & (p.ph[: p.m] != sim.nph)
+        order = np.argsort(p.idp[: p.m][real])
+        gd[integration] = (p.pos[: p.m, 2][real][order], sim.gdot[: p.m][real][order])
+        h = sim.h
+    z, ge = gd["explicit"]
+    gi = gd["implicit"][1]
+    assert np.allclose(ge, gi, rtol=1e-6, atol=0)
+    mid = (z > 2 * h + 1e-9) & (z < z.max() - 2 * h)
+    assert mid.sum() > 0 and np.allclose(ge[mid], A, rtol=1e-5)
+    first = z < 1.5 * 0.02
+    assert np.all(ge[first] < 0.97 * A)                  # the DBC wall bias of the first row, as documented
 
 
 def test_newtonian_limit_reproduces_newtonian_solver():

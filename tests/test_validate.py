@@ -143,6 +143,39 @@ def test_cli_collect_only(tmp_path):
     assert "| CaseGood (CaseGood) | two layers | rel. L2 |" in r.output and r.output.strip().endswith("index.html")
 
 
+def test_cli_readme_block_is_replaced_and_markers_are_required(tmp_path):
+    """--readme rewrites only the block of its mode between the markers (the rest of the file byte for byte, the
+    other mode's block untouched); a README without markers, or --readme with --only, is a one-line error."""
+    from postprocess.cli import main
+
+    cases = make_cases(tmp_path, ["CaseGood"])
+    out = tmp_path / "out"
+    make_finished_run(out, "CaseGood")
+    qb, qe = V.readme_markers("quick")
+    fb, fe = V.readme_markers("full")
+    readme = tmp_path / "README.md"
+    head, mid, tail = "# T\n\n## Validation\n", "\nbetween\n", "\n## After\n"
+    readme.write_text(f"{head}{fb}\nold full\n{fe}{mid}{qb}\nold quick table\n{qe}{tail}")
+    args = ["validate", "--no-run", "--out", str(out), "--cases", str(cases), "--readme", str(readme)]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 0, r.output
+    text = readme.read_text()
+    assert "old full" not in text and "old quick table" in text
+    assert text.startswith(f"{head}{fb}\n\nValidation (full, ")
+    assert text.endswith(f"{mid}{qb}\nold quick table\n{qe}{tail}")
+    assert "| CaseGood (CaseGood) | two layers | rel. L2 |" in text
+    r = CliRunner().invoke(main, args[:1] + ["--quick"] + args[1:])   # the quick block now
+    assert r.exit_code == 0, r.output
+    text2 = readme.read_text()
+    assert "old quick table" not in text2 and "Validation (quick, " in text2
+    assert text2.startswith(text[: text.index(fe) + len(fe)])       # the full block as the first call left it
+    readme.write_text("# no markers\n")
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 2 and "no generated-table block" in r.output and "validation-table:full" in r.output
+    r = CliRunner().invoke(main, args + ["--only", "CaseGood"])
+    assert r.exit_code == 2 and "--readme takes the whole validation set" in r.output
+
+
 def test_repository_configs_are_valid():
     """Every cases/*/validate.json loads, names a known kind and has thresholds; the set covers the channels."""
     from postprocess.compare import KINDS

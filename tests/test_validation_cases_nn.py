@@ -151,13 +151,15 @@ def _case_residual(tmp_path, name: str):
 
 @pytest.mark.parametrize("name", ["CaseHBPoiseuille05", "CaseHBPoiseuille15", "CasePowerLawPoiseuille"])
 def test_case_operator_has_the_exact_profile_as_its_steady_state(tmp_path, name):
-    """In the sheared interior (4 dp from the wall to 4h from the plug edge or the cap's kink, where the profile
-    of γ̇ is smooth) the exact profile of the case's law
-    is a steady state of the case's viscous operator to 1.5 % of g at 2a/dp = 50. With the FDA pair law the
+    """In the sheared interior (5 dp from the wall — rows 1–3 have wall neighbours and row 4 pairs with them — to 4h
+    from the plug edge or the cap's kink, where the profile of γ̇ is smooth) the exact profile of the case's law
+    is a steady state of the case's viscous operator to 1 % of g at 2a/dp = 50 (measured: at most 0.77 %, HB
+    n = 0.5 next to its plug; 1.6 % on row 4, 0.6 … 0.85 % on rows 5–9 before the SPH gradient was divided by its
+    lattice factor). With the FDA pair law the
     residual is −3.45 % (n = 0.5) and +3.1 % (n = 1.5) at every resolution: the pair law is not the case's law
     (:func:`fda_lattice_factors`), which is why these cases use the SPH gradient (VelocityGradientType 2)."""
     res, a, y0, dp, h = _case_residual(tmp_path, name)
-    band = [k for k in res if 4 <= k and k * dp <= a - y0 - 4 * h]
+    band = [k for k in res if 5 <= k and k * dp <= a - y0 - 4 * h]
     assert len(band) >= 6
     worst = max(abs(res[k]) for k in band)
-    assert worst < 0.015, {k: round(res[k], 4) for k in band}
+    assert worst < 0.01, {k: round(res[k], 4) for k in band}
