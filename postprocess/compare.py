@@ -37,8 +37,8 @@ error against the ideal τ_y/G in dp; the mean apparent viscosity over the inner
 snapshots hold ``eta``; kinematic, as the snapshots, and ×ρ in Pa·s); the plug velocity (the mean over the
 particles of the ideal plug, distance < y0, against the exact profile's mean at the same particles:
 :func:`_plug_velocity`); ``layers``: the velocity at each interface (SPH and reference bins both interpolated
-linearly to it) and the shear stress on each side of it (:func:`interface_stress_metrics`). ``secondary`` repeats the profile metrics against the other references (the ideal law, the
-steady state of a start-up).
+linearly to it) and the shear stress on each side of it (:func:`interface_stress_metrics`). ``secondary``
+repeats the profile metrics against the other references (the ideal law, the steady state of a start-up).
 
 **Start-up history** (``poiseuille`` when the case's law, body force and gap are those of the Lapillonne et al.
 (2025) data, :func:`startup_reference`, or ``uc_history=COLUMN``): u_c(t) of every part of the run

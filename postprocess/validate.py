@@ -47,14 +47,15 @@ when |value| ≤ the threshold (``"bool": true``: when it is true).
   {...}`` (:data:`SLUMP_OPTIONS`).
 
 **Runs** go through the Makefile pattern rules (``make OUT=<out> CASES_DIR=<cases> <out>/<Case>/report/index.html``:
-gencase → nnsolve → nnpost report, incremental). A case whose pipeline fails (e.g. the solver does not support a feature yet) becomes a
-``not run: <nnsolve's error line>`` row, never a pass.
+gencase → nnsolve → nnpost report, incremental). A case whose pipeline fails (e.g. the solver does not support a
+feature yet) becomes a ``not run: <nnsolve's error line>`` row, never a pass.
 
 **Outputs** (``out/validation/``): ``summary.json`` (the rows), ``table.md`` (the markdown table) and
 ``index.html`` (the same table, linking each case's report); with ``--readme FILE`` (the Makefile passes
-README.md) the table also replaces the block of its mode between :func:`readme_markers` in FILE. ``make convergence CASE=<Case>`` writes
-``out/convergence/<Case>/``: ``convergence.json``, ``table.md`` and ``convergence.png`` (error vs dp of the
-Coarse / base / Fine variants and the observed order log(e₁/e₂)/log(dp₁/dp₂)).
+README.md) the table also replaces the block of its mode between :func:`readme_markers` in FILE.
+``make convergence CASE=<Case>`` writes ``out/convergence/<Case>/``: ``convergence.json``, ``table.md`` and
+``convergence.png`` (error vs dp of the Coarse / base / Fine variants and the observed order
+log(e₁/e₂)/log(dp₁/dp₂)).
 """
 
 from __future__ import annotations
@@ -548,8 +549,10 @@ def validate(quick: bool = False, out="out", cases_dir="cases", only=None, run=T
                     pass_ambitious=None, seconds=None)
             continue
         t0 = time.time()
-        ok, reason = run_case(case, out, make, cases_dir) if run else ((Path(out) / case / "report" / "index.html").is_file(),
-                                                            "no run (collect only)")
+        if run:
+            ok, reason = run_case(case, out, make, cases_dir)
+        else:
+            ok, reason = (Path(out) / case / "report" / "index.html").is_file(), "no run (collect only)"
         seconds = time.time() - t0
         if not ok:
             for m in metrics:

@@ -111,7 +111,8 @@ def visc_morris(eta_i, eta_j, rho_i, rho_j, F, dvx, dvy, dvz):
 #: rows of ``tab`` (per phase, last column = boundary) and entries of ``prm`` / ``iprm``
 T_MASS, T_CS, T_RHO0, T_B, T_GAMMA, T_NU, T_R0B, T_IGAM = range(8)   # T_R0B = ρ0/B, T_IGAM = 1/γ
 T_LAW = 8   # rows T_LAW..T_LAW+6: the law (K, τ_y, m, n, τ_max, Bi_multi, cap) of nnsph.rheology.eta_app
-# P_VNORM: 1/c of the viscous term; P_PNORM: 1/c of the pressure gradient (the lattice consistency of Σ V F x⊗x)
+# P_VNORM: 1/c of the viscous term; P_PNORM: 1/c of an SPH gradient — the pressure term and the velocity gradient of
+# rheology_pass / implicit.sweep (the lattice consistency of Σ V F x⊗x)
 P_ETA2, P_DDT, P_GX, P_GY, P_GZ, P_ALPHA, P_BFAC, P_VNORM, P_PNORM = range(9)
 I_NPH, I_DDT, I_SHIFT, I_REACH = range(4)
 

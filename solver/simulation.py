@@ -343,11 +343,15 @@ class Simulation:
         """The rheology pre-pass (after a sort): γ̇ and η of every particle from the law of its phase
         (:func:`solver.interactions.rheology_pass`); the viscous dt limit follows the largest fluid η."""
         p = self.p
-        m = p.m
-        interactions.rheology_pass(self.opts.kernel, p.pos, p.vel, p.rho, p.ph, p.img, p.idp, m, self.cbeg,
+        self._gradient_pass()
+        self._set_eta_max(float(p.eta[: p.m].max()) if p.m else 0.0)
+
+    def _gradient_pass(self) -> None:
+        """:func:`solver.interactions.rheology_pass` at the current (sorted) state: γ̇ into ``gdot``, η into eta."""
+        p = self.p
+        interactions.rheology_pass(self.opts.kernel, p.pos, p.vel, p.rho, p.ph, p.img, p.idp, p.m, self.cbeg,
                                    self.grid.n, self.grid.reach, self.kc, self.nph, self.tab.mass, self.law,
                                    float(self.prm[interactions.P_PNORM]), self.src, self.gdot, p.eta, self._sten_out())
-        self._set_eta_max(float(p.eta[:m].max()) if m else 0.0)
 
     def _sten_out(self) -> np.ndarray:
         """The stress array for the rheology pass (a scratch one when the operator does not use it)."""
@@ -537,10 +541,7 @@ class Simulation:
                 out["yielded"][sel] = rheology.yielded_np(gd[sel], *self.law[q])
         elif with_shear:
             # Newtonian phases: the same SPH-gradient pass (its η is the phase's ν; the next evaluation resets η)
-            interactions.rheology_pass(self.opts.kernel, p.pos, p.vel, p.rho, p.ph, p.img, p.idp, m, self.cbeg,
-                                       self.grid.n, self.grid.reach, self.kc, self.nph, tab.mass, self.law,
-                                       float(self.prm[interactions.P_PNORM]), self.src, self.gdot, p.eta,
-                                       self._sten_out())
+            self._gradient_pass()
             out["shear_rate"] = self.gdot[k].copy()
         if self.implicit:
             out["visc_acc"] = self.visc_solver.acc[idp]
