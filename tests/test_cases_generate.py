@@ -130,13 +130,13 @@ LOCK = {f"CaseLockExchange{suffix}": Spec(
     phases=(newtonian(0, 1200, 2e-6), newtonian(1, 1000, 2e-6)), walls={"x": (0.0, 0.6), "z": (0.0, 0.1)},
     constants={"dp": 0.1 / n, "cs0": 10.0})
     for suffix, n in (("Coarse", 25), ("", 100))}
-# Bingham slump: 0.1 m x 0.1 m against the wall x = 0 on a floor 0.8 m long; walls: floor (0.8/dp + 6) x 3,
-# left 3 x 0.15/dp, right 3 x 0.05/dp
+# Bingham slump: 0.1 m wide x 0.05 m high against the wall x = 0 on a floor 0.5 m long; walls: floor
+# (0.5/dp + 6) x 3, left 3 x 0.1/dp, right 3 x 0.03/dp
 SLUMP = {f"CaseBinghamSlump{suffix}": Spec(
-    blocks={("fixed", 0): 3 * (round(0.8 / dp) + 6) + 3 * round(0.15 / dp) + 3 * round(0.05 / dp),
-            ("fluid", 0): round(0.1 / dp) ** 2},
-    phases=((0, 1000, 1e-3, 0.01, 20.0, 1.0),), walls={"x": (0.0, None), "z": (0.0, None)},
-    constants={"dp": dp, "cs0": 20.0})
+    blocks={("fixed", 0): 3 * (round(0.5 / dp) + 6) + 3 * round(0.1 / dp) + 3 * round(0.03 / dp),
+            ("fluid", 0): round(0.1 / dp) * round(0.05 / dp)},
+    phases=((0, 1000, 1e-2, 0.01, 1000.0, 1.0),), walls={"x": (0.0, None), "z": (0.0, None)},
+    constants={"dp": dp, "cs0": 10.0})
     for suffix, dp in (("Coarse", 0.005), ("", 0.002))}
 
 # -- DualSPHysics peer bench Poiseuille cases: 100 x 40 fluid + 3 wall layers top and bottom (4,000 + 600) ---------
@@ -302,7 +302,7 @@ DESIGN_DT = {
     "CasePowerLawPoiseuille": (6e-5, 2.667e-6), "CasePowerLawPoiseuilleCoarse": (6e-5, 1.414e-5),
     "CaseLapillonneA": (1.001e-3, 1.598e-7), "CaseLapillonneB": (1.0001e-2, 1.6e-8),
     "CaseTwoLayerPoiseuille": (1e-2 / 1200, 1.3797e-5),
-    "CaseBinghamSlump": (0.201, 7.96e-6), "CaseBinghamSlumpCoarse": (0.201, 4.975e-5),
+    "CaseBinghamSlump": (10.01, 1.598e-7), "CaseBinghamSlumpCoarse": (10.01, 9.99e-7),
     "CaseLockExchange": (2e-6, 2.828e-5),
     "PoiseuilleBinghamHBPMorris": (1.1e-4, 1.136e-5), "PoiseuilleNewtHBPMorris": (1e-5, 1.414e-5),
 }

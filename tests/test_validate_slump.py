@@ -16,9 +16,9 @@ from nnsph.rundir import RunDir
 from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, part_name, write_snapshot
 from postprocess import validate as V
 
-RHO, G, TAUY = 1000.0, 9.81, 0.01          # specific yield stress τ_y/ρ [m²/s²] (τ_y = 10 Pa), CaseBinghamSlump's
+RHO, G, TAUY = 1000.0, 9.81, 0.01          # specific yield stress τ_y/ρ [m²/s²] (τ_y = 10 Pa), as CaseBinghamSlump
 LAM = TAUY / G
-SIDE = 0.1                                 # the 0.1 m × 0.1 m release: A = 0.01 m²
+SIDE = 0.1                                 # a 0.1 m × 0.1 m release: A = 0.01 m² (CaseBinghamSlump: 0.1 × 0.05 m)
 X_F = V.liu_mei_runout(SIDE * SIDE, LAM)   # 0.4797 m
 
 
@@ -78,7 +78,7 @@ def write_slump_run(path, dp=0.002, deposit=None, speed=lambda t: math.exp(-t / 
 
 def test_liu_mei_runout_conserves_the_area():
     """x_f of validation.md §1(h) is the runout of the shape h = sqrt(2λ(x_f − x)) with the release's area."""
-    assert X_F == pytest.approx(0.4797, abs=1e-4)              # CaseBinghamSlump's README
+    assert X_F == pytest.approx(0.4797, abs=1e-4)              # by hand: [3A/(2 sqrt(2λ))]^(2/3)
     x = np.linspace(0.0, X_F, 200_001)
     h = V.liu_mei_height(x, X_F, LAM)
     assert np.trapezoid(h, x) == pytest.approx(SIDE * SIDE, rel=1e-5)

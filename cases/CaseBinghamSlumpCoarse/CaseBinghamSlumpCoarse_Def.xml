@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- 2D Bingham slump against a wall: square 0.1 m x 0.1 m released at x=0 (wall) on a no-slip floor z=0; K=1 Pa s, tau_y=10 Pa, m=20 s, rho=1000; width/dp=20 -->
+<!-- 2D Bingham slump against a wall: 0.1 m wide x 0.05 m high released at x=0 (wall) on a no-slip floor z=0; K=10 Pa s, tau_y=10 Pa, m=1000 s, rho=1000; viscous (Re ~ 1) so that the deposit arrests at the Liu & Mei critical shape; implicit viscous step; width/dp=20 -->
 <case>
     <casedef>
         <constantsdef>
@@ -10,7 +10,7 @@
             <gamma value="7" comment="Polytropic constant for water used in the state equation" />
             <speedsystem value="0" auto="true" comment="Maximum system speed (by default the dam-break propagation is used)" />
             <coefsound value="20" comment="Coefficient to multiply speedsystem" />
-            <speedsound value="20" auto="false" comment="Speed of sound to use in the simulation (by default speedofsound=coefsound*speedsystem)" units_comment="m/s" />
+            <speedsound value="10" auto="false" comment="Speed of sound to use in the simulation (by default speedofsound=coefsound*speedsystem)" units_comment="m/s" />
             <coefh value="1" comment="Coefficient to calculate the smoothing length (h=coefh*sqrt(3*dp^2) in 3D)" />
             <cflnumber value="0.2" comment="Coefficient to multiply dt" />
         </constantsdef>
@@ -18,7 +18,7 @@
         <geometry>
             <definition dp="0.005" units_comment="metres (m)">
                 <pointmin x="-0.0225" y="0" z="-0.0225" />
-                <pointmax x="0.8225" y="0" z="0.1575" />
+                <pointmax x="0.5225" y="0" z="0.1075" />
             </definition>
             <commands>
                 <mainlist>
@@ -27,23 +27,23 @@
                     <drawbox>
                         <boxfill>solid</boxfill>
                         <point x="0" y="-1" z="0" />
-                        <size x="0.1" y="2" z="0.1" />
+                        <size x="0.1" y="2" z="0.05" />
                     </drawbox>
                     <setmkbound mk="0" />
                     <drawbox>
                         <boxfill>solid</boxfill>
                         <point x="-0.015" y="-1" z="-0.015" />
-                        <size x="0.83" y="2" z="0.015" />
+                        <size x="0.53" y="2" z="0.015" />
                     </drawbox>
                     <drawbox>
                         <boxfill>solid</boxfill>
                         <point x="-0.015" y="-1" z="0" />
-                        <size x="0.015" y="2" z="0.15" />
+                        <size x="0.015" y="2" z="0.1" />
                     </drawbox>
                     <drawbox>
                         <boxfill>solid</boxfill>
-                        <point x="0.8" y="-1" z="0" />
-                        <size x="0.015" y="2" z="0.05" />
+                        <point x="0.5" y="-1" z="0" />
+                        <size x="0.015" y="2" z="0.03" />
                     </drawbox>
                 </mainlist>
             </commands>
@@ -54,10 +54,10 @@
             <nnphases>
                 <phase mkfluid="0">
                     <rhop value="1000" comment="Density of the phase" units_comment="kg/m^3" />
-                    <csound value="20" comment="Speed of sound of the phase" units_comment="m/s" />
-                    <visco value="0.001" comment="Kinematic viscosity (or consistency index K/rho) of the phase" units_comment="m2/s" />
+                    <csound value="10" comment="Speed of sound of the phase" units_comment="m/s" />
+                    <visco value="0.01" comment="Kinematic viscosity (or consistency index K/rho) of the phase" units_comment="m2/s" />
                     <tau_yield value="0.01" comment="Specific yield stress tau_y/rho of the phase" units_comment="Pa m3/kg" />
-                    <HBP_m value="20" comment="Papanastasiou exponent m (s)" />
+                    <HBP_m value="1000" comment="Papanastasiou exponent m (s)" />
                     <HBP_n value="1" comment="Flow index n (1: Newtonian/Bingham, &lt;1 shear thinning, &gt;1 shear thickening)" />
                     <phasetype value="0" comment="Non-Newtonian=0 only option in v5.0" />
                 </phase>
@@ -68,10 +68,11 @@
             <parameter key="VerletSteps" value="40" comment="Verlet only: Number of steps to apply Euler timestepping (default=40)" />
             <parameter key="Kernel" value="2" comment="Interaction Kernel 1:Cubic Spline, 2:Wendland (default=2)" />
             <parameter key="RheologyTreatment" value="2" comment="Reology formulation 1:Single-phase classic, 2: Single and multi-phase" />
-            <parameter key="VelocityGradientType" value="1" comment="Velocity gradient formulation 1:FDA, 2:SPH" />
+            <parameter key="VelocityGradientType" value="2" comment="Velocity gradient formulation 1:FDA, 2:SPH" />
             <parameter key="ViscoTreatment" value="2" comment="Viscosity formulation 1:Artificial, 2:Laminar (Morris), 3:Constitutive eq." />
-            <parameter key="Visco" value="0.001" comment="Viscosity value" />
+            <parameter key="Visco" value="0.01" comment="Viscosity value" />
             <parameter key="ViscoBoundFactor" value="1" comment="Multiply viscosity value with boundary (default=1)" />
+            <parameter key="ViscousIntegration" value="implicit" comment="nnsph: viscous step explicit | implicit (semi-implicit)" />
             <parameter key="DensityDT" value="2" comment="Density Diffusion Term 0:None, 1:Molteni, 2:Fourtakas, 3:Fourtakas(full) (default=0)" />
             <parameter key="DensityDTvalue" value="0.1" comment="DDT value (default=0.1)" />
             <parameter key="Shifting" value="0" comment="Shifting mode 0:None, 1:Ignore bound, 2:Ignore fixed, 3:Full (default=0)" />
@@ -82,8 +83,8 @@
             <parameter key="DtFixed" value="0" comment="Fixed Dt value. Use 0 to disable (default=disabled)" units_comment="seconds" />
             <parameter key="DtFixedFile" value="NONE" comment="Dt values are loaded from file. Use NONE to disable (default=disabled)" />
             <parameter key="DtAllParticles" value="0" comment="Velocity of particles used to calculate DT. 1:All, 0:Only fluid/floating (default=0)" />
-            <parameter key="TimeMax" value="2" comment="Time of simulation" units_comment="seconds" />
-            <parameter key="TimeOut" value="0.02" comment="Time out data" units_comment="seconds" />
+            <parameter key="TimeMax" value="40" comment="Time of simulation" units_comment="seconds" />
+            <parameter key="TimeOut" value="0.1" comment="Time out data" units_comment="seconds" />
             <parameter key="PartsOutMax" value="1" comment="%/100 of fluid particles allowed to be excluded from domain (default=1)" />
             <parameter key="RhopOutMin" value="700" comment="Minimum rhop valid (default=700)" units_comment="kg/m^3" />
             <parameter key="RhopOutMax" value="1300" comment="Maximum rhop valid (default=1300)" units_comment="kg/m^3" />
