@@ -99,7 +99,7 @@ VISCOPLASTIC = {name + suffix: authored_channel(n, n, [(0, 1000, *law)], (-A, A)
 LAPILLONNE = {name + suffix: authored_channel(nx, n, [(0, 1000, 1e-6, 1e-4, m, 1.0)], (-A, A), nx * 2 * A / n,
                                      constants={"dp": 2 * A / n, "cs0": 1.0})
               for name, m in (("CaseLapillonneA", 10.0), ("CaseLapillonneB", 100.0))
-              for suffix, n, nx in (("Coarse", 20, 20), ("", 50, 250))}       # periodic length 1e-3 / 5e-3 m
+              for suffix, n, nx in (("Coarse", 20, 20), ("", 50, 50))}        # periodic length 1e-3 m (2a)
 # H/dp odd (21, 41): n − 1 rows, half per phase, so that the interface z = H/2 lies midway between two rows
 TWO_LAYER = {f"CaseTwoLayerPoiseuille{suffix}": authored_channel(n, n, [newtonian(0, 1200, 1e-2 / 1200),
                                                                         newtonian(1, 1000, 1e-6)],

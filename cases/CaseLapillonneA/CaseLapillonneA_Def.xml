@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- Lapillonne et al. (2025) Poiseuille A: K=1e-3 Pa s, tau_y=0.1 Pa, m=10 s, rho=1000, g=1 along x; plates z=-a and z=+a, a=5e-4 m, 2a/dp=50, periodic in x over 0.005 m -->
+<!-- Lapillonne et al. (2025) Poiseuille A: K=1e-3 Pa s, tau_y=0.1 Pa, m=10 s, rho=1000, g=1 along x; plates z=-a and z=+a, a=5e-4 m, 2a/dp=50, periodic in x over 0.001 m (2a: the box of length 0.005 m carried a growing acoustic mode, docs/implicit.md) -->
 <case>
     <casedef>
         <constantsdef>
@@ -18,7 +18,7 @@
         <geometry>
             <definition dp="2e-05" units_comment="metres (m)">
                 <pointmin x="-3e-05" y="0" z="-0.00056" />
-                <pointmax x="0.00503" y="0" z="0.00056" />
+                <pointmax x="0.00103" y="0" z="0.00056" />
             </definition>
             <commands>
                 <mainlist>
@@ -27,18 +27,18 @@
                     <drawbox>
                         <boxfill>solid</boxfill>
                         <point x="0" y="-1" z="-0.00049" />
-                        <size x="0.005" y="2" z="0.00098" />
+                        <size x="0.001" y="2" z="0.00098" />
                     </drawbox>
                     <setmkbound mk="0" />
                     <drawbox>
                         <boxfill>solid</boxfill>
                         <point x="0" y="-1" z="-0.00055" />
-                        <size x="0.005" y="2" z="6e-05" />
+                        <size x="0.001" y="2" z="6e-05" />
                     </drawbox>
                     <drawbox>
                         <boxfill>solid</boxfill>
                         <point x="0" y="-1" z="0.00049" />
-                        <size x="0.005" y="2" z="6e-05" />
+                        <size x="0.001" y="2" z="6e-05" />
                     </drawbox>
                 </mainlist>
             </commands>
