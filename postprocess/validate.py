@@ -629,8 +629,9 @@ def update_readme(path, summary: dict) -> None:
         text = path.read_text(encoding="utf-8")
     except OSError as e:
         raise NnsphError(f"{path}: cannot read: {e.strerror}") from None
-    i, j = text.find(begin), text.find(end)
-    if i < 0 or j < i:
+    i = text.find(begin)
+    j = text.find(end, i + len(begin)) if i >= 0 else -1     # the end marker that closes this block
+    if j < 0:
         raise NnsphError(f"{path}: no generated-table block: add the lines '{begin}' and '{end}'")
     new = text[: i + len(begin)] + "\n\n" + table_markdown(summary) + "\n" + text[j:]
     write_text_atomic(path, new)
