@@ -49,7 +49,7 @@ PARAMETER_CHOICES = {
     "Boundary": (1, 2), "SlipMode": (1, 2, 3), "StepAlgorithm": (1, 2), "Kernel": (1, 2),
     "ViscoTreatment": (1, 2, 3), "DensityDT": (0, 1, 2, 3), "Shifting": (0, 1, 2, 3), "RigidAlgorithm": (0, 1, 2, 3),
     "RheologyTreatment": (1, 2), "VelocityGradientType": (1, 2), "DtAllParticles": (0, 1),
-    "ViscousIntegration": ("explicit", "implicit"),
+    "ViscousIntegration": ("explicit", "implicit"), "ViscousAveraging": ("harmonic", "arithmetic", "geometric"),
 }
 #: parameters that must be > 0 when given
 POSITIVE_PARAMETERS = ("TimeMax", "TimeOut", "VerletSteps", "RelaxationDt", "CoefDtMin", "RhopOutMax")

@@ -93,6 +93,7 @@ PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("ViscousTol", float, 1e-4, "implicit viscous step: CG stops at |r| <= tol*|r0| (relative to the step's viscous increment)", "nnsph"),
     _P("ViscousMaxIter", int, 1000, "implicit viscous step: at most this many CG iterations per solve", "nnsph"),
     _P("ViscousPicard", int, 1, "implicit viscous step: solves per step, eta re-evaluated from the new velocity before each further one", "nnsph"),
+    _P("ViscousAveraging", str, "harmonic", "pair viscosity of the laminar and stress operators: harmonic | arithmetic | geometric mean of the dynamic viscosities mu = rho*eta (GPUSPH's viscous averaging)", "nnsph"),
     _P("ViscoCap", float, 0.0, "cap of the apparent kinematic viscosity [m^2/s] (0: default of nnsph.rheology.default_eta_cap: K + m*tau_y for n <= 1, none for n > 1 or bi-viscosity)", "nnsph"),
 ]}
 

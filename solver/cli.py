@@ -58,6 +58,8 @@ def _kv(values) -> dict:
 @click.option("--viscous", "viscous", type=click.Choice(["explicit", "implicit"]),
               help="viscous step: explicit, or implicit (backward Euler for the Morris operator, CG; "
                    "ViscousIntegration)")
+@click.option("--viscous-averaging", type=click.Choice(["harmonic", "arithmetic", "geometric"]),
+              help="mean of the two dynamic viscosities in a laminar/stress pair (ViscousAveraging)")
 @click.option("--dt-fixed", type=float, help="fixed time step [s] (DtFixed)")
 @click.option("--dt-ini", type=float, help="first time step [s] (DtIni)")
 @click.option("--dt-min", type=float, help="minimum time step [s] (DtMin)")
@@ -69,8 +71,8 @@ def _kv(values) -> dict:
 @click.option("--nsteps", type=int, help="stop after this many steps (debugging, benchmarks)")
 @click.option("--quiet", "-q", is_flag=True, help="no progress output on the terminal")
 def main(case, dirout, tmax, tout, threads, algo, verlet_steps, kernel, visco_art, visco_lam, visco_bound_factor,
-         ddt, ddt_value, shifting, shift_coef, shift_tfs, viscous, dt_fixed, dt_ini, dt_min, rhopout, sets, resume, nsteps,
-         quiet):
+         ddt, ddt_value, shifting, shift_coef, shift_tfs, viscous, viscous_averaging, dt_fixed, dt_ini, dt_min, rhopout,
+         sets, resume, nsteps, quiet):
     """Run the SPH solver on CASE (OUT/CASE from gencase: OUT/CASE.xml + OUT/CASE.npz), writing DIROUT.
 
     With --resume, CASE may be omitted when DIROUT is given (nnsolve --resume DIROUT), or CASE alone names
@@ -109,6 +111,8 @@ def main(case, dirout, tmax, tout, threads, algo, verlet_steps, kernel, visco_ar
         ov["ShiftTFS"] = shift_tfs
     if viscous is not None:
         ov["ViscousIntegration"] = viscous
+    if viscous_averaging is not None:
+        ov["ViscousAveraging"] = viscous_averaging
     if dt_fixed is not None:
         ov["DtFixed"] = dt_fixed
     if dt_ini is not None:

@@ -25,6 +25,8 @@ from nnsph.kernels import CUBIC, WENDLAND
 VERLET, SYMPLECTIC = 1, 2
 VISC_ARTIFICIAL, VISC_MORRIS, VISC_STRESS = 1, 2, 3
 EXPLICIT, IMPLICIT = "explicit", "implicit"     # ViscousIntegration
+#: ViscousAveraging -> solver.interactions.AVG_* (the mean of μ = ρη in a viscous pair)
+AVERAGING = {"harmonic": 0, "arithmetic": 1, "geometric": 2}
 VISC_NAMES = {VISC_ARTIFICIAL: "artificial (Monaghan 1992)", VISC_MORRIS: "laminar (Morris et al. 1997)",
               VISC_STRESS: "stress divergence (pair stress 2μ̄ D'_ij, Shao & Lo 2003)"}
 DDT_NAMES = {0: "none", 1: "Molteni & Colagrossi 2009", 2: "Fourtakas et al. 2019 (inner fluid)",
@@ -100,6 +102,7 @@ class Options:
     visc_tol: float = 1e-4         # implicit step: CG tolerance relative to the initial residual
     visc_maxit: int = 1000
     visc_picard: int = 1
+    viscous_averaging: str = "harmonic"   # the mean of μ_i, μ_j in the laminar / stress pair (AVERAGING)
 
     def describe(self) -> list[str]:
         """Human-readable lines for the log."""
@@ -109,7 +112,7 @@ class Options:
             f"kernel: {KERNEL_NAMES[self.kernel]}",
             f"viscosity: {VISC_NAMES[self.visco_treatment]}"
             + (f", alpha={self.visco:g}, bound factor {self.visco_bound_factor:g}"
-               if self.visco_treatment == VISC_ARTIFICIAL else ""),
+               if self.visco_treatment == VISC_ARTIFICIAL else f", {self.viscous_averaging} mean of mu in a pair"),
             f"viscous step: {self.viscous_integration}" + (
                 f" (backward Euler, Jacobi-CG to {self.visc_tol:g} of the initial residual, at most "
                 f"{self.visc_maxit} iterations, {self.visc_picard} Picard pass(es))"
@@ -205,6 +208,7 @@ def resolve_options(case: Case) -> Options:
         if step != SYMPLECTIC:
             raise _err(case, "ViscousIntegration", "value 'implicit' needs StepAlgorithm=2 (Symplectic): the "
                                                    "split viscous step does not fit Verlet's two-level update")
+    vavg = choice("ViscousAveraging", {k: f"{k} mean of mu" for k in AVERAGING})
     visc_tol = positive("ViscousTol")
     visc_maxit = int(p("ViscousMaxIter"))
     visc_picard = int(p("ViscousPicard"))
@@ -252,7 +256,8 @@ def resolve_options(case: Case) -> Options:
                    parts_out_max=float(p("PartsOutMax")), min_fluid_stop=float(p("MinFluidStop")),
                    wrn_parts_out=bool(p("WrnPartsOut")), relaxation_dt=float(p("RelaxationDt")),
                    rheology_treatment=rt, periodic=periodic, warnings=warnings, velocity_gradient=vgt,
-                   viscous_integration=vint, visc_tol=visc_tol, visc_maxit=visc_maxit, visc_picard=visc_picard)
+                   viscous_integration=vint, visc_tol=visc_tol, visc_maxit=visc_maxit, visc_picard=visc_picard,
+                   viscous_averaging=vavg)
     if rt == 2 and vt != VISC_ARTIFICIAL and opts.relaxation_dt <= 0:
         raise _err(case, "RelaxationDt", f"must be > 0 (got {opts.relaxation_dt})")
     return opts

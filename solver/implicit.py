@@ -7,7 +7,7 @@ v*, then the viscous update solves, with η frozen (Picard),
 
     m_i v_i - dt Σ_j w_ij (v_j - v_i) = m_i v*_i,      w_ij = m_i m_j K_ij c_ij,                        (1)
 
-K_ij = 4 η_i η_j / (ρ_i η_i + ρ_j η_j) (harmonic mean of μ = ρη, :func:`solver.interactions.visc_morris`) and
+K_ij = 2 μ̄_ij/(ρ_iρ_j) (the ``ViscousAveraging`` mean of μ = ρη, :func:`solver.interactions.pair_visc`) and
 c_ij = -F(r_ij)/c_lat ≥ 0 (F = (1/r) dW/dr; c_lat the lattice factor of the laminar term): exactly the explicit
 Morris acceleration dv_i/dt = Σ_j m_j K_ij F v_ij / c_lat (Morris, Fox & Zhu 1997, eq. 8) taken at the new velocity.
 w is symmetric, so the matrix A = diag(m_i + dt Σ_j w_ij) - dt W is symmetric and strictly diagonally dominant:
@@ -35,7 +35,7 @@ from numba import njit, prange
 
 from nnsph.kernels import kernel_f
 from nnsph.rheology import shear_rate_of
-from .interactions import P_PNORM, P_VNORM, T_MASS, fda_shear_rate, law_eta
+from .interactions import I_VAVG, P_PNORM, P_VNORM, T_MASS, fda_shear_rate, law_eta, pair_visc
 
 
 @njit(cache=True)
@@ -51,8 +51,8 @@ ETA_GIVEN, ETA_FDA, ETA_SPH = 0, 1, 2
 
 
 @njit(cache=True, parallel=True)
-def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reach, kc, tab, vnorm, gnorm, src, nnb,
-          nbb, col, wgt, wsum, bsum, bvel, etamax):
+def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reach, kc, tab, vnorm, gnorm, avg, src,
+          nnb, nbb, col, wgt, wsum, bsum, bvel, etamax):
     """One gather over the neighbours of every real fluid slot i: the pair table of eq. (1) and, with the SPH
     gradient, η itself.
 
@@ -153,8 +153,7 @@ def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reac
                                 ej = ei * rhoi / rhoj       # the wall has the fluid's dynamic viscosity
                             else:
                                 ej = ei if pj == pi else law_eta(tab, pj, gij)
-                            den = rhoi * ei + rhoj * ej
-                            w = w * 4.0 * ei * ej / den if den > 0.0 else 0.0
+                            w = w * pair_visc(ei, ej, rhoi, rhoj, avg)
                             if bj:
                                 sb += w
                                 bx += w * vel[j, 0]
@@ -193,9 +192,9 @@ def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reac
 
 
 @njit(cache=True, parallel=True)
-def finish_weights(unk, nnb, nbb, col, wgt, rho, eta, vel, wsum, bsum, bvel):
-    """w_ij = G_ij K_ij, K_ij = 4 η_i η_j / (ρ_i η_i + ρ_j η_j) (boundary: η_j = η_i ρ_i/ρ_j, the fluid's dynamic
-    viscosity, as the explicit operator), in place, and the row sums
+def finish_weights(unk, nnb, nbb, col, wgt, rho, eta, vel, avg, wsum, bsum, bvel):
+    """w_ij = G_ij K_ij, K_ij of :func:`solver.interactions.pair_visc` (boundary: η_j = η_i ρ_i/ρ_j, the fluid's
+    dynamic viscosity, as the explicit operator; every mean of μ_i and μ_j = μ_i is μ_i), in place, and the row sums
     (after :func:`sweep` with ETA_GIVEN / ETA_SPH, once every η is known)."""
     width = col.shape[1]
     for qq in prange(unk.shape[0]):
@@ -206,8 +205,7 @@ def finish_weights(unk, nnb, nbb, col, wgt, rho, eta, vel, wsum, bsum, bvel):
         for k in range(nnb[i]):
             j = col[i, k]
             ej = np.float64(eta[j])
-            den = ri * ei + np.float64(rho[j]) * ej
-            w = wgt[i, k] * 4.0 * ei * ej / den if den > 0.0 else 0.0
+            w = wgt[i, k] * pair_visc(ei, ej, ri, np.float64(rho[j]), avg)
             wgt[i, k] = w
             sw += w
         sb = 0.0
@@ -442,7 +440,8 @@ class ViscousSolver:
         p, g = sim.p, sim.grid
         while True:
             sweep(self.kernel, self.mode, p.pos, p.vel, p.rho, p.eta, sim.gdot, p.ph, p.img, p.idp, self.m, sim.cbeg,
-                  g.n, g.reach, sim.kc, sim.tabarr, float(sim.prm[P_VNORM]), float(sim.prm[P_PNORM]), self.src,
+                  g.n, g.reach, sim.kc, sim.tabarr, float(sim.prm[P_VNORM]), float(sim.prm[P_PNORM]),
+                  int(sim.iprm[I_VAVG]), self.src,
                   self.nnb, self.nbb, self.col, self.wgt, self.wsum, self.bsum, self.bvel, self.etamax)
             longest = int((self.nnb[: self.m] + self.nbb[: self.m]).max()) if self.m else 0
             if longest <= self.width:
@@ -450,8 +449,8 @@ class ViscousSolver:
             self.width = longest + 8          # a compressed region: widen the table and sweep again
             self._alloc_table()
         if self.mode != ETA_FDA:
-            finish_weights(self.unk, self.nnb, self.nbb, self.col, self.wgt, p.rho, p.eta, p.vel, self.wsum,
-                           self.bsum, self.bvel)
+            finish_weights(self.unk, self.nnb, self.nbb, self.col, self.wgt, p.rho, p.eta, p.vel,
+                           int(sim.iprm[I_VAVG]), self.wsum, self.bsum, self.bvel)
         self.eta_max = float(self.etamax[: g.ncells].max()) if g.ncells else 0.0
 
     def solve(self, sim, dt: float) -> None:

@@ -12,8 +12,9 @@ For a pair i, j (x_ij = x_i - x_j, v_ij = v_i - v_j, r = |x_ij|, ∇_iW_ij = F(r
   with α = ``Visco`` (× ``ViscoBoundFactor`` for fluid–boundary pairs), c̄ = max(c_i, c_j), ρ̄ = (ρ_i + ρ_j)/2
 - laminar viscosity (Morris, Fox & Zhu 1997, eq. 8 with μ = ρη):
                                        dv_i/dt += Σ_j m_j K_ij (x_ij·∇_iW_ij)/r² v_ij  (= m_j K_ij F v_ij),
-  K_ij = 2 μ̄_ij/(ρ_i ρ_j) with μ̄ the *harmonic* mean of μ_i = ρ_i η_i and μ_j = ρ_j η_j, i.e.
-  K_ij = 4 η_i η_j / (ρ_i η_i + ρ_j η_j) (= 4ν/(ρ_i + ρ_j) for one Newtonian fluid: DualSPHysics' laminar term).
+  K_ij = 2 μ̄_ij/(ρ_i ρ_j) with μ̄ the mean of μ_i = ρ_i η_i and μ_j = ρ_j η_j chosen by ``ViscousAveraging``
+  (:func:`pair_visc`); the default, harmonic, is K_ij = 4 η_i η_j / (ρ_i η_i + ρ_j η_j) (= 4ν/(ρ_i + ρ_j) for one
+  Newtonian fluid: DualSPHysics' laminar term).
   K is symmetric, so momentum is conserved pair by pair. A boundary neighbour enters with its own (wall) velocity
   and the fluid's dynamic viscosity, μ_j = μ_i, i.e. η_j = η_i ρ_i/ρ_j (no-slip at the wall particles; with
   η_j = η_i a phase denser than the boundary's ρ0 would feel a wall drag 2ρ_j/(ρ_i + ρ_j) too small). The term
@@ -24,7 +25,7 @@ For a pair i, j (x_ij = x_i - x_j, v_ij = v_i - v_j, r = |x_ij|, ∇_iW_ij = F(r
   shear rate :func:`fda_shear_rate` and enters K_ij as η_i, η_j (``VISC_STRESS_FDA`` likewise).
 - stress divergence (``VISC_STRESS`` / ``VISC_STRESS_FDA``, ViscoTreatment 3): the pair stress σ_ij = 2μ̄_ij D'_ij
   of DualSPHysics' FDA ConstEq, with the finite-difference strain rate of the pair D_ij = sym(v_ij⊗x_ij)/r² (Shao &
-  Lo 2003), its deviator D' = D - ⅓tr(D)I (Stokes' hypothesis, as DualSPHysics) and μ̄_ij the harmonic mean of
+  Lo 2003), its deviator D' = D - ⅓tr(D)I (Stokes' hypothesis, as DualSPHysics) and μ̄_ij the mean of
   ρ_iη_i and ρ_jη_j as in the Morris term:
                                        dv_i/dt += Σ_j m_j σ_ij·∇_iW_ij/(ρ_iρ_j)/c_s
                                                 = Σ_j m_j K_ij F [½v_ij + ⅙x_ij(v_ij·x_ij)/r²]/c_s.
@@ -95,16 +96,40 @@ def visc_artificial(dot, ir2e, h, alpha, cbar, rhosum, F, dx, dy, dz):
     return s * dx, s * dy, s * dz
 
 
+#: ``ViscousAveraging``: the mean μ̄_ij of the two dynamic viscosities μ = ρη in a viscous pair (:func:`pair_visc`)
+AVG_HARMONIC, AVG_ARITHMETIC, AVG_GEOMETRIC = 0, 1, 2
+
+
 @njit(cache=True, inline="always")
-def visc_morris(eta_i, eta_j, rho_i, rho_j, F, dvx, dvy, dvz):
-    """Morris laminar acceleration of i per unit mass of j: K_ij F v_ij (harmonic mean of μ).
+def pair_visc(eta_i, eta_j, rho_i, rho_j, avg):
+    """K_ij = 2 μ̄_ij/(ρ_i ρ_j) of the Morris and pair-stress operators [m²/s per kg/m³], from the kinematic η_i, η_j.
+
+    μ̄_ij is the ``avg`` mean of μ_i = ρ_iη_i and μ_j = ρ_jη_j (GPUSPH's viscous averaging; all three equal μ for
+    one uniform viscosity, and harmonic ≤ geometric ≤ arithmetic):
+
+    - ``AVG_HARMONIC`` 2μ_iμ_j/(μ_i + μ_j): K = 4η_iη_j/(ρ_iη_i + ρ_jη_j); the series conductance of a material
+      interface halfway between i and j, so the stress is continuous across two Newtonian layers (Cleary 1998,
+      Appl. Math. Model. 22:981; Hu & Adams 2006, JCP 213:844);
+    - ``AVG_ARITHMETIC`` (μ_i + μ_j)/2: K = (ρ_iη_i + ρ_jη_j)/(ρ_iρ_j), the form of Morris, Fox & Zhu 1997 eq. 8
+      and of DualSPHysics' NN Morris term; inside one viscoplastic phase it does not let the yielded neighbours'
+      low η soften the plug edge (docs/rheology.md, "Pair viscosity");
+    - ``AVG_GEOMETRIC`` sqrt(μ_iμ_j): K = 2 sqrt(η_iη_j/(ρ_iρ_j)).
+    """
+    if avg == AVG_ARITHMETIC:
+        return (rho_i * eta_i + rho_j * eta_j) / (rho_i * rho_j)
+    if avg == AVG_GEOMETRIC:
+        return 2.0 * math.sqrt(eta_i * eta_j / (rho_i * rho_j))
+    den = rho_i * eta_i + rho_j * eta_j
+    return 4.0 * eta_i * eta_j / den if den > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def visc_morris(eta_i, eta_j, rho_i, rho_j, F, dvx, dvy, dvz, avg):
+    """Morris laminar acceleration of i per unit mass of j: K_ij F v_ij (K_ij of :func:`pair_visc`).
 
     (x_ij·∇_iW_ij)/r² = F is finite at r = 0 for both kernels, so the η² = 0.01h² guard of DualSPHysics'
     (x·∇W)/(r² + η²) is not needed here; keeping it would lower the viscosity by 2 % at h = √2·dp."""
-    den = rho_i * eta_i + rho_j * eta_j
-    if den <= 0.0:
-        return 0.0, 0.0, 0.0
-    s = 4.0 * eta_i * eta_j / den * F
+    s = pair_visc(eta_i, eta_j, rho_i, rho_j, avg) * F
     return s * dvx, s * dvy, s * dvz
 
 
@@ -114,7 +139,7 @@ T_LAW = 8   # rows T_LAW..T_LAW+6: the law (K, τ_y, m, n, τ_max, Bi_multi, cap
 # P_VNORM: 1/c of the viscous term; P_PNORM: 1/c of an SPH gradient — the pressure term and the velocity gradient of
 # rheology_pass / implicit.sweep (the lattice consistency of Σ V F x⊗x)
 P_ETA2, P_DDT, P_GX, P_GY, P_GZ, P_ALPHA, P_BFAC, P_VNORM, P_PNORM = range(9)
-I_NPH, I_DDT, I_SHIFT, I_REACH = range(4)
+I_NPH, I_DDT, I_SHIFT, I_REACH, I_VAVG = range(5)
 
 
 @njit(cache=True, inline="always")
@@ -144,6 +169,7 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
     re = rows[1]
     ddt_mode = iprm[I_DDT]
     shift_mode = iprm[I_SHIFT]
+    vavg = iprm[I_VAVG]
     eta2 = prm[P_ETA2]
     ddt_coef = prm[P_DDT]
     gdx = prm[P_GX]
@@ -295,9 +321,9 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
                                 # pair stress: D'_ij·x_ij = ½v_ij + ⅙x_ij (v_ij·x_ij)/r² in place of v_ij
                                 pv = dot / (6.0 * r2)
                                 qx, qy, qz = visc_morris(etaii, etaj, rhoi, rhoj, vnorm * F, 0.5 * dvx + pv * dx,
-                                                         0.5 * dvy + pv * dy, 0.5 * dvz + pv * dz)
+                                                         0.5 * dvy + pv * dy, 0.5 * dvz + pv * dz, vavg)
                             else:
-                                qx, qy, qz = visc_morris(etaii, etaj, rhoi, rhoj, vnorm * F, dvx, dvy, dvz)
+                                qx, qy, qz = visc_morris(etaii, etaj, rhoi, rhoj, vnorm * F, dvx, dvy, dvz, vavg)
                             fx -= qx
                             fy -= qy
                             fz -= qz

@@ -18,7 +18,7 @@ from nnsph.errors import CaseError, RunError
 from nnsph.snapshot import TYPE_FLOATING, TYPE_FLUID, TYPE_MOVING, TYPE_NAMES, Snapshot
 
 from . import eos, integrators, interactions, motion, neighbours, periodic
-from .config import IMPLICIT, SYMPLECTIC, VISC_MORRIS, Options, phase_table
+from .config import AVERAGING, IMPLICIT, SYMPLECTIC, VISC_MORRIS, Options, phase_table
 from nnsph.kernels import kernel_constants, laplacian_lattice_factor, laplacian_stability_limit
 from . import implicit
 from .implicit import ViscousSolver
@@ -223,7 +223,8 @@ class Simulation:
                                              self.nthreads, self.np_total, self.dim)
             if "visc_acc" in arr:
                 self.visc_solver.acc[arr["idp"]] = arr["visc_acc"]
-        self.iprm = np.array([self.nph, o.ddt, o.shifting, self.grid.reach], np.int64)
+        self.iprm = np.array([self.nph, o.ddt, o.shifting, self.grid.reach, AVERAGING[o.viscous_averaging]],
+                             np.int64)
         self.rows = np.zeros((2, self.nthreads, neighbours.stencil_rows_max(self.grid.reach)), np.int64)
         self.movlim = 0.9 * 2.0 * self.h
         nu_max = float(self.tab.nu[: self.nph].max()) if opts.visco_treatment != 1 else 0.0

@@ -28,11 +28,11 @@ def _sim(case, snap):
     return Simulation(case, resolve_options(case), snap)
 
 
-def _wavy_channel(phase, dp=0.05, mode="implicit", vgt=2, rng_seed=0):
+def _wavy_channel(phase, dp=0.05, mode="implicit", vgt=2, rng_seed=0, averaging="harmonic"):
     """Channel periodic in x, walls at z = 0 and 1, fluid at its phase density and walls at ρ0 (no pressure force),
     no gravity, a sheared and perturbed velocity field."""
     p = {"ViscousIntegration": mode, "VelocityGradientType": vgt, "ViscousTol": 1e-12, "Shifting": 0,
-         "DensityDT": 0}
+         "DensityDT": 0, "ViscousAveraging": averaging}
     case, snap = channel_case(dp=dp, g=0.0, params=p, two_phase=False)
     case.phases = [phase]
     rng = np.random.default_rng(rng_seed)
@@ -62,10 +62,13 @@ def _table_matrix(sim):
     return A, unk
 
 
-@pytest.mark.parametrize("law,vgt", [(NEWTONIAN, 2), (BINGHAM_SOFT, 2), (BINGHAM_SOFT, 1)])
-def test_operator_symmetric_positive_definite(law, vgt):
-    """The table's matrix is symmetric (w_ij = w_ji, periodic images included) and positive definite."""
-    case, snap = _wavy_channel(_phase(**law), dp=0.1, vgt=vgt)
+@pytest.mark.parametrize("law,vgt,avg", [(NEWTONIAN, 2, "harmonic"), (BINGHAM_SOFT, 2, "harmonic"),
+                                         (BINGHAM_SOFT, 1, "harmonic"), (BINGHAM_SOFT, 2, "arithmetic"),
+                                         (BINGHAM_SOFT, 1, "geometric")])
+def test_operator_symmetric_positive_definite(law, vgt, avg):
+    """The table's matrix is symmetric (w_ij = w_ji, periodic images included) and positive definite, for every
+    ViscousAveraging."""
+    case, snap = _wavy_channel(_phase(**law), dp=0.1, vgt=vgt, averaging=avg)
     sim = _sim(case, snap)
     sim.evaluate(viscous_table=True)
     A, _ = _table_matrix(sim)
@@ -92,19 +95,22 @@ def test_cg_equals_dense_solve():
     assert vs.iters > 3 and vs.residual <= 1e-12
 
 
-@pytest.mark.parametrize("law,vgt", [(NEWTONIAN, 2), (BINGHAM_SOFT, 2), (BINGHAM_SOFT, 1)])
-def test_small_step_increment_is_the_explicit_morris_acceleration(law, vgt):
+@pytest.mark.parametrize("law,vgt,avg", [(NEWTONIAN, 2, "harmonic"), (BINGHAM_SOFT, 2, "harmonic"),
+                                         (BINGHAM_SOFT, 1, "harmonic"), (BINGHAM_SOFT, 2, "arithmetic"),
+                                         (BINGHAM_SOFT, 2, "geometric")])
+def test_small_step_increment_is_the_explicit_morris_acceleration(law, vgt, avg):
     """(v_new - v*)/dt → the explicit Morris acceleration of the same state as dt → 0 (same η, same lattice
-    factor, same wall treatment): the implicit operator is the explicit one taken at the new velocity."""
+    factor, same wall treatment, same pair mean): the implicit operator is the explicit one taken at the new
+    velocity."""
     ph = _phase(**law)
-    case_e, snap = _wavy_channel(ph, dp=0.1, mode="explicit", vgt=vgt)
+    case_e, snap = _wavy_channel(ph, dp=0.1, mode="explicit", vgt=vgt, averaging=avg)
     sim_e = _sim(case_e, snap)
     sim_e.evaluate()
     p = sim_e.p
     real_e = np.nonzero((p.img[: p.m] == 0) & (p.ph[: p.m] != sim_e.nph))[0]
     acc_e = dict(zip(p.idp[real_e].tolist(), p.ace[real_e].astype(np.float64)))
 
-    case_i, snap_i = _wavy_channel(ph, dp=0.1, mode="implicit", vgt=vgt)
+    case_i, snap_i = _wavy_channel(ph, dp=0.1, mode="implicit", vgt=vgt, averaging=avg)
     sim_i = _sim(case_i, snap_i)
     sim_i.evaluate(viscous_table=True)
     q = sim_i.p
@@ -198,6 +204,7 @@ def test_resume_equals_uninterrupted_implicit(tmp_path):
     ({"ViscousIntegration": "implicit", "ViscoTreatment": 1, "Visco": 0.01}, "ViscoTreatment=2"),
     ({"ViscousIntegration": "implicit", "ViscousTol": 0.0}, "ViscousTol"),
     ({"ViscousIntegration": "implicit", "ViscousPicard": 0}, "ViscousPicard"),
+    ({"ViscousAveraging": "mean"}, "ViscousAveraging"),
 ])
 def test_bad_options(params, needle):
     case, _ = channel_case(dp=0.1, params=params)

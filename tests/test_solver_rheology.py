@@ -383,3 +383,42 @@ def test_casepoiseuille_nn_steady(tmp_path, vgt, vt):
     ref = np.interp(zb, zr, ur)
     err = np.linalg.norm(ub - ref) / np.linalg.norm(ref)
     assert err < 0.02, err
+
+
+def test_pair_viscosity_means():
+    """ViscousAveraging (solver.interactions.pair_visc): K_ij = 2μ̄/(ρ_iρ_j) with μ̄ the harmonic, arithmetic or
+    geometric mean of μ = ρη — exact closed forms, symmetric in i, j, all equal to 2η/ρ for one uniform fluid (and
+    for a wall pair, where μ_j = μ_i), ordered harmonic ≤ geometric ≤ arithmetic."""
+    from solver.config import AVERAGING
+    from solver.interactions import AVG_ARITHMETIC, AVG_GEOMETRIC, AVG_HARMONIC, pair_visc
+    assert AVERAGING == {"harmonic": AVG_HARMONIC, "arithmetic": AVG_ARITHMETIC, "geometric": AVG_GEOMETRIC}
+    ei, ej, ri, rj = 1e-3, 4e-6, 1000.0, 1012.0
+    mi, mj = ri * ei, rj * ej
+    exact = {AVG_HARMONIC: 2 * mi * mj / (mi + mj), AVG_ARITHMETIC: 0.5 * (mi + mj), AVG_GEOMETRIC: math.sqrt(mi * mj)}
+    for avg, mbar in exact.items():
+        k = pair_visc(ei, ej, ri, rj, avg)
+        assert k == pytest.approx(2 * mbar / (ri * rj), rel=1e-14)
+        assert pair_visc(ej, ei, rj, ri, avg) == pytest.approx(k, rel=1e-15)
+        assert pair_visc(2e-3, 2e-3, 1000.0, 1000.0, avg) == pytest.approx(4e-6, rel=1e-15)
+        assert pair_visc(ei, ei * ri / rj, ri, rj, avg) == pytest.approx(2 * ei / rj, rel=1e-14)    # wall pair
+    h, g, a = (pair_visc(ei, ej, ri, rj, v) for v in (AVG_HARMONIC, AVG_GEOMETRIC, AVG_ARITHMETIC))
+    assert h < g < a
+    assert pair_visc(0.0, 0.0, ri, rj, AVG_HARMONIC) == 0.0
+
+
+@pytest.mark.parametrize("avg", ["arithmetic", "geometric"])
+def test_viscous_averaging_is_inert_for_one_newtonian_fluid(avg):
+    """One Newtonian fluid: every pair mean of μ is the same up to (Δρ/ρ)², so the runs agree with the harmonic
+    default to float32 round-off; Run.log names the choice."""
+    runs = []
+    for a in ("harmonic", avg):
+        case, snap = channel_case(dp=0.1, nu=0.1, params={"ViscousAveraging": a})
+        opts = resolve_options(case)
+        assert opts.viscous_averaging == a and any(f"{a} mean of mu" in ln for ln in opts.describe())
+        sim = Simulation(case, opts, snap)
+        for _ in range(40):
+            sim.advance()
+        runs.append(sim.snapshot_arrays(with_shear=False))
+    vmax = np.abs(runs[0]["vel"]).max()
+    assert vmax > 0
+    assert np.abs(runs[0]["vel"] - runs[1]["vel"]).max() <= 1e-5 * vmax

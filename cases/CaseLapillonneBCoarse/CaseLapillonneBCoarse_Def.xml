@@ -68,6 +68,7 @@
             <parameter key="Visco" value="1e-06" comment="Viscosity value" />
             <parameter key="ViscoBoundFactor" value="1" comment="Multiply viscosity value with boundary (default=1)" />
             <parameter key="ViscousIntegration" value="implicit" comment="nnsph: viscous step explicit | implicit (semi-implicit)" />
+            <parameter key="ViscousAveraging" value="geometric" comment="nnsph: mean of mu_i, mu_j in a viscous pair: harmonic (default) | arithmetic | geometric; geometric here: the plug edge keeps its viscosity (docs/rheology.md, Pair viscosity)" />
             <parameter key="DensityDT" value="2" comment="Density Diffusion Term 0:None, 1:Molteni, 2:Fourtakas, 3:Fourtakas(full) (default=0)" />
             <parameter key="DensityDTvalue" value="0.1" comment="DDT value (default=0.1)" />
             <parameter key="Shifting" value="3" comment="Shifting mode 0:None, 1:Ignore bound, 2:Ignore fixed, 3:Full (default=0); nnsph: as CasePoiseuilleNN, keeps the lattice of the 177,000-step shear flow regular" />
