@@ -61,7 +61,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from nnsph.rheology import eta_app, shear_rate_from_gradient
+from nnsph.rheology import eta_app, shear_rate_of
 
 from nnsph.kernels import CUBIC, WENDLAND, f_numpy, kernel_f, tensile_factor
 from .neighbours import stencil_rows
@@ -587,7 +587,7 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
     (boundary neighbours at their own, wall, velocity), gnorm = 1/c with c the lattice factor of
     :func:`nnsph.kernels.laplacian_lattice_factor` (on the lattice Σ_j V_j (x_j - x_i)⊗∇_iW_ij = cI, 0.9922 at
     h = √2·dp: normalised, the gradient is exact for a linear field on the initial lattice, as the pressure
-    gradient; docs/rheology.md), γ̇_i = sqrt(2 D:D) (:func:`nnsph.rheology.shear_rate_from_gradient`) and
+    gradient; docs/rheology.md), γ̇_i = sqrt(2 D:D) (:func:`nnsph.rheology.shear_rate_of`) and
     η_i = :func:`nnsph.rheology.eta_app` (γ̇_i; the law of its phase, row ``law[ph_i]`` = (K, τ_y, m, n, τ_max,
     Bi_multi, cap)), kinematic [m²/s]. Periodic images copy γ̇ and η of their real particle (``src``: scratch of
     length max idp + 1). Boundary particles get η = 0 (the viscous terms use η_j = η_i at walls). ``sten`` (m × 6:
@@ -618,7 +618,8 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
         ix = c - iz * nxy - iy * ncx
         xlo = ix - reach if ix >= reach else 0
         xhi = ix + reach if ix + reach < ncx else ncx - 1
-        g = np.zeros((3, 3))
+        # ∇v in scalars (g_ab = ∂v_a/∂x_b): no array allocated per particle inside the step loop
+        g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
         xi = pos[i, 0]
         yi = pos[i, 1]
         zi = pos[i, 2]
@@ -639,29 +640,36 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
                     dvx = np.float64(vel[j, 0]) - vxi
                     dvy = np.float64(vel[j, 1]) - vyi
                     dvz = np.float64(vel[j, 2]) - vzi
-                    g[0, 0] += vf * dvx * dx
-                    g[0, 1] += vf * dvx * dy
-                    g[0, 2] += vf * dvx * dz
-                    g[1, 0] += vf * dvy * dx
-                    g[1, 1] += vf * dvy * dy
-                    g[1, 2] += vf * dvy * dz
-                    g[2, 0] += vf * dvz * dx
-                    g[2, 1] += vf * dvz * dy
-                    g[2, 2] += vf * dvz * dz
-        for a in range(3):
-            for b in range(3):
-                g[a, b] *= gnorm        # the lattice normalisation (docstring)
-        gd = shear_rate_from_gradient(g)
+                    g00 += vf * dvx * dx
+                    g01 += vf * dvx * dy
+                    g02 += vf * dvx * dz
+                    g10 += vf * dvy * dx
+                    g11 += vf * dvy * dy
+                    g12 += vf * dvy * dz
+                    g20 += vf * dvz * dx
+                    g21 += vf * dvz * dy
+                    g22 += vf * dvz * dz
+        # the lattice normalisation (docstring)
+        g00 *= gnorm
+        g01 *= gnorm
+        g02 *= gnorm
+        g10 *= gnorm
+        g11 *= gnorm
+        g12 *= gnorm
+        g20 *= gnorm
+        g21 *= gnorm
+        g22 *= gnorm
+        gd = shear_rate_of(g00, g01, g02, g10, g11, g12, g20, g21, g22)
         k = ph[i]
         gamma_dot[i] = gd
         e = eta_app(gd, law[k, 0], law[k, 1], law[k, 2], law[k, 3], law[k, 4], law[k, 5], law[k, 6])
         eta[i] = e
-        sten[i, 0] = 2.0 * e * g[0, 0]
-        sten[i, 1] = 2.0 * e * g[1, 1]
-        sten[i, 2] = 2.0 * e * g[2, 2]
-        sten[i, 3] = e * (g[0, 1] + g[1, 0])
-        sten[i, 4] = e * (g[0, 2] + g[2, 0])
-        sten[i, 5] = e * (g[1, 2] + g[2, 1])
+        sten[i, 0] = 2.0 * e * g00
+        sten[i, 1] = 2.0 * e * g11
+        sten[i, 2] = 2.0 * e * g22
+        sten[i, 3] = e * (g01 + g10)
+        sten[i, 4] = e * (g02 + g20)
+        sten[i, 5] = e * (g12 + g21)
     # images: the values of their real particle
     for i in range(m):
         if img[i] == 0:
