@@ -7,8 +7,10 @@ post-processing reference (:mod:`postprocess.analytic`) builds its exact regular
 **Shear rate.** γ̇ = sqrt(2 D:D) with D = ½(∇v + ∇vᵀ) the strain-rate tensor, so that γ̇ = |du/dy| in simple shear
 (the standard convention of Papanastasiou 1987 and of nearly all the literature; ``reference/validation.md`` §0).
 :func:`shear_rate_from_gradient` uses the *full* symmetric part D, not its deviator: for an incompressible flow
-(tr D = 0) the two coincide, and in weakly compressible SPH the deviator would only add the spurious volumetric
-rate of the density noise. (DualSPHysics v5.0 uses the deviator, and |D| = sqrt(½D:D) = γ̇/2 in its SPH branch.)
+(tr D = 0) the two coincide. In weakly compressible SPH the full D also reads the volumetric rate of the density
+noise; the deviator would remove an isotropic compression but only part of a uniaxial one (a factor √2 on the
+plug noise of the Lapillonne cases, docs/rheology.md "Pair viscosity"), so the standard convention is kept.
+(DualSPHysics v5.0 uses the deviator, and |D| = sqrt(½D:D) = γ̇/2 in its SPH branch.)
 
 **Law** (Herschel & Bulkley 1926, Kolloid-Z. 39:291; regularised by Papanastasiou 1987, J. Rheol. 31:385):
 

@@ -127,6 +127,8 @@ STARTUP_HISTORY_FILE = "lapillonne_poiseuille_centreline_history.csv"
 STARTUP_WINDOW = (0.01, 1.0)
 #: default end of the early-acceleration fit [s] (the parts with 0 < t <= it)
 ACCEL_TMAX = 0.005
+#: the steady window of :func:`plug_eta_window`: the parts with t >= this fraction of the last part's time
+PLUG_ETA_WINDOW = 0.5
 
 
 # =================================================================================================================
@@ -269,6 +271,8 @@ def compare(rundir, kind: str, overrides: dict | None = None, part: int = -1, ou
         metrics.update(_plug_velocity(ref, s, u, ref["u"]))
         if eta is not None and ref.get("eta") is not None:
             metrics.update(_plug_eta(ref, s, eta))
+            if history:
+                metrics.update(plug_eta_window(rd, ai, ref, ref["parameters"].get("phase")))
     hist_cols = None
     startup = ref.get("startup")
     if startup is not None and history:
@@ -739,6 +743,38 @@ def _plug_eta(ref: dict, s, eta) -> dict:
     if rho:      # kinematic (the snapshots' eta) x rho: the dynamic values validation.md quotes [Pa s]
         out.update(plug_eta_mean_sph_Pa_s=rho * sph, plug_eta_mean_ref_Pa_s=rho * want)
     return out
+
+
+def plug_eta_window(rd: RunDir, ai: int, ref: dict, phase: int | None = None, frac: float = PLUG_ETA_WINDOW) -> dict:
+    """The plug-η metric of :func:`_plug_eta` over the steady window: every part with t ≥ ``frac``·t_last (the
+    last part included). The mean η over the plug region is a noisy reading (the law amplifies the plug's small
+    shear-rate noise by m; docs/rheology.md, "Pair viscosity"), so next to the last part's value this gives
+    ``plug_eta_window_mean_rel_error`` (the mean over the window's parts of their signed relative errors
+    η_sph/η_ref − 1; the last-part key ``plug_eta_rel_error`` is unsigned), ``plug_eta_window_worst_rel_error``
+    (the one of largest magnitude, signed) and its time, the number of parts and the window's first time.
+    Information only: no threshold reads it. Empty when no part has η."""
+    t_last = rd.read(len(rd.parts) - 1, fields=[]).time
+    errs, times = [], []
+    for i in range(len(rd.parts)):
+        snap = rd.read(i, fields=[])
+        if snap.time < frac * t_last - 1e-12:
+            continue
+        snap = rd.read(i)
+        if "eta" not in snap:
+            continue
+        sel = snap["type"] == TYPE_FLUID
+        if phase is not None:
+            sel &= snap["phase"] == phase
+        e = _plug_eta(ref, snap["pos"][sel, ai], snap["eta"][sel])
+        if e and e["plug_eta_mean_ref"] != 0:
+            errs.append(e["plug_eta_mean_sph"] / e["plug_eta_mean_ref"] - 1.0)
+            times.append(snap.time)
+    if not errs:
+        return {}
+    k = int(np.argmax(np.abs(errs)))
+    return {"plug_eta_window_mean_rel_error": float(np.mean(errs)), "plug_eta_window_worst_rel_error": errs[k],
+            "plug_eta_window_worst_t": times[k], "plug_eta_window_parts": len(errs),
+            "plug_eta_window_t_first": times[0]}
 
 
 def _interface_metrics(ref: dict, centres, mean, ref_mean) -> list[dict]:

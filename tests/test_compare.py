@@ -365,3 +365,32 @@ def test_run_compare_over_parts_writes_a_series(tmp_path):
     only_last = run_compare(rd, "newtonian-poiseuille", outdir=tmp_path / "c")
     assert {p.name for p in only_last} == {"errors.json", "profile_newtonian-poiseuille.csv",
                                            "analytic_newtonian-poiseuille.csv"}
+
+
+def test_plug_eta_window_over_the_steady_parts(tmp_path):
+    """plug_eta_window_*: the signed plug-η error of every part with t ≥ t_last/2, averaged, and the worst one;
+    parts before the window and parts without η do not count; the last part's own key is unchanged."""
+    ph = hbp_phase(nu=0.1, ty=0.02, m=10.0)
+    g = 0.5
+    law = A.Law.hbp(0.1, 0.02, 10.0)
+    u_ex = lambda z: A.poiseuille_steady(z - 0.5, 0.5, g, law)  # noqa: E731
+    eta_ex = lambda z: law.eta(law.shear_rate(g * np.abs(z - 0.5)))  # noqa: E731
+    rd = make_run(tmp_path / "win", [ph], gravity=(g, 0, -9.81), u=u_ex, eta=eta_ex)
+    last = rd.read(1)
+    arrays = {k: np.array(v) for k, v in last.arrays.items()}
+    for old in (rd.path / "data").glob("Part_*.npz"):
+        old.unlink()
+    # (time, factor on η): t = 0.4 lies before the window [0.5, 1]
+    for i, (t, f) in enumerate([(0.0, None), (0.4, 0.5), (0.7, 0.8), (0.85, 1.1), (1.0, 1.0)]):
+        a = dict(arrays)
+        if f is None:
+            a.pop("eta")
+        else:
+            a["eta"] = f * arrays["eta"]
+        write_snapshot(rd.path / "data" / part_name(i), a, dict(last.meta, time=t, step=i))
+    m = compare(RunDir(rd.path), "poiseuille")["metrics"]
+    assert m["plug_eta_rel_error"] < 1e-12
+    assert m["plug_eta_window_parts"] == 3 and m["plug_eta_window_t_first"] == pytest.approx(0.7)
+    assert m["plug_eta_window_mean_rel_error"] == pytest.approx((-0.2 + 0.1 + 0.0) / 3, abs=1e-12)
+    assert m["plug_eta_window_worst_rel_error"] == pytest.approx(-0.2, abs=1e-12)
+    assert m["plug_eta_window_worst_t"] == pytest.approx(0.7)
