@@ -21,12 +21,13 @@ from nnsph.errors import CaseError, NnsphError
 from nnsph.parameters import PARAMETERS
 
 from nnsph.kernels import CUBIC, WENDLAND
+from .interactions import AVG_ARITHMETIC, AVG_GEOMETRIC, AVG_HARMONIC
 
 VERLET, SYMPLECTIC = 1, 2
 VISC_ARTIFICIAL, VISC_MORRIS, VISC_STRESS = 1, 2, 3
 EXPLICIT, IMPLICIT = "explicit", "implicit"     # ViscousIntegration
-#: ViscousAveraging -> solver.interactions.AVG_* (the mean of μ = ρη in a viscous pair)
-AVERAGING = {"harmonic": 0, "arithmetic": 1, "geometric": 2}
+#: ViscousAveraging -> the code of the mean of μ = ρη in a viscous pair (solver.interactions.pair_visc)
+AVERAGING = {"harmonic": AVG_HARMONIC, "arithmetic": AVG_ARITHMETIC, "geometric": AVG_GEOMETRIC}
 VISC_NAMES = {VISC_ARTIFICIAL: "artificial (Monaghan 1992)", VISC_MORRIS: "laminar (Morris et al. 1997)",
               VISC_STRESS: "stress divergence (pair stress 2μ̄ D'_ij, Shao & Lo 2003)"}
 DDT_NAMES = {0: "none", 1: "Molteni & Colagrossi 2009", 2: "Fourtakas et al. 2019 (inner fluid)",
