@@ -44,15 +44,6 @@ from .xmlread import read_case_xml
 
 _REQUIRED = object()
 
-#: allowed values of the integer / string parameters that select an option
-PARAMETER_CHOICES = {
-    "Boundary": (1, 2), "SlipMode": (1, 2, 3), "StepAlgorithm": (1, 2), "Kernel": (1, 2),
-    "ViscoTreatment": (1, 2, 3), "DensityDT": (0, 1, 2, 3), "Shifting": (0, 1, 2, 3), "RigidAlgorithm": (0, 1, 2, 3),
-    "RheologyTreatment": (1, 2), "VelocityGradientType": (1, 2), "DtAllParticles": (0, 1),
-    "ViscousIntegration": ("explicit", "implicit"), "ViscousAveraging": ("harmonic", "arithmetic", "geometric"),
-}
-#: parameters that must be > 0 when given
-POSITIVE_PARAMETERS = ("TimeMax", "TimeOut", "VerletSteps", "RelaxationDt", "CoefDtMin", "RhopOutMax")
 DEPRECATED_DOMAIN_KEYS = ("IncZ", "DomainFixed") + tuple(f"DomainFixed{a}{b}" for a in "XYZ" for b in ("min", "max"))
 
 
@@ -157,13 +148,8 @@ def read_parameters(rd: _Reader, execution) -> tuple[dict, object]:
         key, raw = el.get("key"), el.get("value")
         if key in params:
             raise rd.error(el, f"duplicate parameter '{key}' (first given on line {lines[key].sourceline})")
-        val = P.convert(key, raw, rd.src, el.sourceline)
+        val = P.convert(key, raw, rd.src, el.sourceline)   # type, finiteness, range, choices: the one table
         spec = P.PARAMETERS[key]
-        choices = PARAMETER_CHOICES.get(key)
-        if choices and val not in choices:
-            raise rd.error(el, f"parameter '{key}': value '{raw}' is not one of {', '.join(map(str, choices))}")
-        if key in POSITIVE_PARAMETERS and not val > 0:
-            raise rd.error(el, f"parameter '{key}': value '{raw}' must be > 0")
         if spec.status == "ignored":
             rd.warn(el, f"parameter '{key}' is ignored by nnsph ({spec.doc})")
         elif spec.status == "deprecated":

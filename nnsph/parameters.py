@@ -1,19 +1,29 @@
-"""The ``<parameters>`` keys of a DualSPHysics case: one table used by gencase (validation) and nnsolve (values).
+"""The ``<parameters>`` keys of a DualSPHysics case: the one table of options, read by gencase (validation of the
+``_Def.xml``), by the ``nnsolve`` command line (its choices and the checks of ``--set`` and the typed options) and by
+:func:`solver.config.resolve_options` (the values of a run).
 
-Each key has a type, a default (``None`` = no default / optional), a description, and a status:
+Each key has a type, a default (``None`` = no default / optional), a description, a status, and what values it
+admits: ``choices`` (allowed value → name, the names used in the log and in error messages), ``unsupported``
+(values DualSPHysics accepts that nnsph refuses, with the reason), and ``range`` for a number (every number must
+also be finite):
 
-- ``used``: nnsph acts on it;
+- ``">0"``, ``">=0"``, ``">=1"``: the bound; ``"[0,1]"``: a fraction; ``None``: any finite number.
+
+The status says who reads it:
+
+- ``used``: nnsph acts on it (``solver.config.resolve_options`` or ``phase_table`` reads it; a test checks this);
 - ``ignored``: DualSPHysics reads it but it has no effect in the non-Newtonian solver (or in nnsph); accepted
   with a warning saying so;
-- ``deprecated``: an old DualSPHysics spelling, accepted with a warning.
+- ``deprecated``: an old DualSPHysics spelling, accepted with a warning;
+- ``nnsph``: an nnsph addition, used.
 
 Keys outside this table are an error ("did you mean ...").
-Sources: DualSPHysics ``_FmtXML__Parameters.xml`` and ``JSph::LoadConfigParameters`` (reference/dualsphysics.md §1.8).
-Additional nnsph-only keys are marked ``nnsph``.
+Sources: DualSPHysics ``_FmtXML__Parameters.xml`` and ``JSph::LoadConfigParameters``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .errors import CaseError, closest
@@ -26,51 +36,111 @@ class Param:
     default: object
     doc: str
     status: str = "used"  # used | ignored | deprecated | nnsph
+    range: str | None = None           # ">0" | ">=0" | ">=1" | "[0,1]" | None (any finite number)
+    choices: dict | None = None        # allowed value -> name
+    unsupported: dict | None = None    # DualSPHysics values nnsph refuses -> why
+    words: dict | None = None          # command-line spellings -> value (e.g. --shifting nobound)
 
+    @property
+    def read(self) -> bool:
+        """True when nnsolve acts on the key (status ``used`` or ``nnsph``)."""
+        return self.status in ("used", "nnsph")
+
+    def problem(self, val) -> str | None:
+        """Why ``val`` (already typed) is not an admissible value of this key, or None."""
+        if self.type in (int, float):
+            if isinstance(val, bool) or not isinstance(val, (int, float)):
+                return f"value {val!r} is not {self.type.__name__}"
+            if not math.isfinite(val):
+                return f"value {val} is not a finite number"
+            if self.unsupported and val in self.unsupported:
+                return f"value {_fmt(val)} ({self.unsupported[val]}) is not supported by nnsph; allowed: " \
+                       + self.allowed()
+            if self.choices is not None and val not in self.choices:
+                return f"value {_fmt(val)} is not one of {self.allowed()}"
+            bad = {">0": not val > 0, ">=0": not val >= 0, ">=1": not val >= 1,
+                   "[0,1]": not 0 <= val <= 1}.get(self.range, False) if self.range else False
+            if bad:
+                return f"value {_fmt(val)} must be {RANGE_TEXT[self.range]}"
+        elif self.choices is not None and val not in self.choices:
+            return f"value '{val}' is not one of {self.allowed()}"
+        return None
+
+    def allowed(self) -> str:
+        return ", ".join(f"{k} ({n})" for k, n in self.choices.items()) if self.choices else RANGE_TEXT.get(
+            self.range, "a finite number")
+
+
+RANGE_TEXT = {">0": "> 0", ">=0": ">= 0", ">=1": ">= 1", "[0,1]": "between 0 and 1"}
+
+
+def _fmt(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+#: the options of ViscoTreatment, DensityDT, Shifting (their names as the log prints them)
+VISCO_TREATMENTS = {1: "artificial (Monaghan 1992)", 2: "laminar (Morris et al. 1997)",
+                    3: "stress divergence (pair stress 2μ̄ D'_ij, Shao & Lo 2003)"}
+DENSITY_DT = {0: "none", 1: "Molteni & Colagrossi 2009", 2: "Fourtakas et al. 2019 (inner fluid)",
+              3: "Fourtakas et al. 2019 (full)"}
+SHIFTING = {0: "none", 1: "ignore boundaries", 2: "ignore fixed boundaries", 3: "full"}
+_OFF_ON = {0: "off", 1: "on"}
 
 _P = Param
 PARAMETERS: dict[str, Param] = {p.key: p for p in [
-    _P("SavePosDouble", int, 0, "save positions in double precision (nnsph always does)", "ignored"),
-    _P("PosDouble", int, 0, "deprecated name of SavePosDouble", "deprecated"),
-    _P("Boundary", int, 1, "boundary method 1:DBC, 2:mDBC"),
-    _P("SlipMode", int, 1, "mDBC slip mode 1:vel=0, 2:no-slip, 3:free-slip"),
-    _P("NoPenetration", int, 0, "mDBC no-penetration (v5.4)", "ignored"),
-    _P("MDBCCorrector", int, 0, "mDBC in the Symplectic corrector"),
-    _P("MDBCFastSingle", int, 1, "mDBC single-precision fast path", "ignored"),
-    _P("StepAlgorithm", int, 1, "time integrator 1:Verlet, 2:Symplectic"),
-    _P("VerletSteps", int, 40, "Verlet: an Euler step every N steps"),
-    _P("Kernel", int, 2, "kernel 1:cubic spline, 2:Wendland C2"),
-    _P("ViscoTreatment", int, 1, "viscous operator 1:artificial, 2:laminar (Morris), 3:SPH stress divergence"),
+    _P("SavePosDouble", int, 0, "save positions in double precision (nnsph always does)", "ignored", choices=_OFF_ON),
+    _P("PosDouble", int, 0, "deprecated name of SavePosDouble", "deprecated", choices=_OFF_ON),
+    _P("Boundary", int, 1, "boundary method 1:DBC, 2:mDBC", choices={1: "DBC"},
+       unsupported={2: "mDBC: not implemented in nnsolve"}),
+    _P("SlipMode", int, 1, "mDBC slip mode 1:vel=0, 2:no-slip, 3:free-slip (nnsolve has no mDBC)", "ignored",
+       choices={1: "vel=0", 2: "no-slip", 3: "free-slip"}),
+    _P("NoPenetration", int, 0, "mDBC no-penetration (v5.4)", "ignored", choices=_OFF_ON),
+    _P("MDBCCorrector", int, 0, "mDBC in the Symplectic corrector (nnsolve has no mDBC)", "ignored", choices=_OFF_ON),
+    _P("MDBCFastSingle", int, 1, "mDBC single-precision fast path", "ignored", choices=_OFF_ON),
+    _P("StepAlgorithm", int, 1, "time integrator 1:Verlet, 2:Symplectic", choices={1: "Verlet", 2: "Symplectic"}),
+    _P("VerletSteps", int, 40, "Verlet: an Euler step every N steps", range=">=1"),
+    _P("Kernel", int, 2, "kernel 1:cubic spline, 2:Wendland C2", choices={1: "cubic spline", 2: "Wendland C2"}),
+    _P("ViscoTreatment", int, 1, "viscous operator 1:artificial, 2:laminar (Morris), 3:SPH stress divergence",
+       choices=VISCO_TREATMENTS),
     _P("Visco", float, None, "artificial viscosity alpha (ViscoTreatment 1) or kinematic viscosity [m^2/s] of a "
-                             "single-phase laminar run"),
-    _P("ViscoBoundFactor", float, 1.0, "multiplier of Visco for fluid-boundary pairs"),
+                             "single-phase laminar run", range=">=0"),
+    _P("ViscoBoundFactor", float, 1.0, "multiplier of Visco for fluid-boundary pairs", range=">=0"),
     _P("ViscoTime", str, None, "file with visco(t) (single-phase DualSPHysics)", "ignored"),
-    _P("DensityDT", int, 0, "density diffusion 0:none, 1:Molteni-Colagrossi, 2:Fourtakas inner, 3:Fourtakas full"),
-    _P("DensityDTvalue", float, 0.1, "density diffusion coefficient delta"),
-    _P("DeltaSPH", float, 0.0, "deprecated: value > 0 means DensityDT=1 with that delta", "deprecated"),
-    _P("Shifting", int, 0, "shifting 0:none, 1:ignore boundaries, 2:ignore fixed, 3:full"),
+    _P("DensityDT", int, 0, "density diffusion 0:none, 1:Molteni-Colagrossi, 2:Fourtakas inner, 3:Fourtakas full",
+       choices=DENSITY_DT, words={"none": 0}),
+    _P("DensityDTvalue", float, 0.1, "density diffusion coefficient delta", range=">=0"),
+    _P("DeltaSPH", float, 0.0, "deprecated: value > 0 means DensityDT=1 with that delta", "deprecated", range=">=0"),
+    _P("Shifting", int, 0, "shifting 0:none, 1:ignore boundaries, 2:ignore fixed, 3:full", choices=SHIFTING,
+       words={"none": 0, "nobound": 1, "nofixed": 2, "full": 3}),
     _P("ShiftCoef", float, -2.0, "shifting coefficient (0 disables)"),
-    _P("ShiftTFS", float, 0.0, "free-surface threshold of shifting (1.5 in 2D, 2.75 in 3D; 0 disables)"),
+    _P("ShiftTFS", float, 0.0, "free-surface threshold of shifting (1.5 in 2D, 2.75 in 3D; 0 disables)", range=">=0"),
     _P("ShiftAdvCoef", float, -0.01, "advanced shifting (v5.4)", "ignored"),
-    _P("ShiftAdvALE", int, 0, "advanced shifting ALE (v5.4)", "ignored"),
-    _P("ShiftAdvNCPress", int, 0, "advanced shifting non-conservative pressure (v5.4)", "ignored"),
-    _P("RigidAlgorithm", int, 1, "floating bodies 0:collision-free, 1:SPH, 2:DEM, 3:Chrono", "ignored"),
-    _P("FtPause", float, 0.0, "time to freeze floating bodies at the start [s]"),
-    _P("FtIgnoreRadius", int, 0, "ignore floating radius with periodic conditions", "ignored"),
-    _P("CoefDtMin", float, 0.05, "DtMin = CoefDtMin*h/Cs0"),
-    _P("DtIni", float, 0.0, "initial time step [s] (0: h/Cs0)"),
-    _P("DtMin", float, 0.0, "minimum time step [s] (0: CoefDtMin*h/Cs0)"),
-    _P("DtFixed", float, 0.0, "fixed time step [s] (0: variable)"),
+    _P("ShiftAdvALE", int, 0, "advanced shifting ALE (v5.4)", "ignored", choices=_OFF_ON),
+    _P("ShiftAdvNCPress", int, 0, "advanced shifting non-conservative pressure (v5.4)", "ignored", choices=_OFF_ON),
+    _P("RigidAlgorithm", int, 1, "floating bodies 0:collision-free, 1:SPH, 2:DEM, 3:Chrono", "ignored",
+       choices={0: "collision-free", 1: "SPH", 2: "DEM", 3: "Chrono"}),
+    _P("FtPause", float, 0.0, "time to freeze floating bodies at the start [s] (nnsolve has no floating bodies)",
+       "ignored", range=">=0"),
+    _P("FtIgnoreRadius", int, 0, "ignore floating radius with periodic conditions", "ignored", choices=_OFF_ON),
+    _P("CoefDtMin", float, 0.05, "DtMin = CoefDtMin*h/Cs0", range=">0"),
+    _P("DtIni", float, 0.0, "initial time step [s] (0: h/Cs0)", range=">=0"),
+    _P("DtMin", float, 0.0, "minimum time step [s] (0: CoefDtMin*h/Cs0)", range=">=0"),
+    _P("DtFixed", float, 0.0, "fixed time step [s] (0: variable)", range=">=0"),
     _P("DtFixedFile", str, "NONE", "file of time [s] / dt [ms] pairs, linearly interpolated (NONE: off)"),
-    _P("DtAllParticles", int, 0, "1: the velocity limit of dt uses all particles, not only fluid/floating"),
-    _P("TimeMax", float, None, "simulated time [s]"),
-    _P("TimeOut", float, None, "output period [s]"),
-    _P("TimeOutExtra", float, 0.001, "output period of motion/floating extras [s]", "ignored"),
-    _P("RhopOutMin", float, 700.0, "fluid particles with a lower density are excluded [kg/m^3]"),
-    _P("RhopOutMax", float, 1300.0, "fluid particles with a higher density are excluded [kg/m^3]"),
-    _P("WrnPartsOut", int, 1, "warn when 1, 2, 5, 10, 20 ... % of the fluid particles are excluded"),
-    _P("MinFluidStop", float, 0.0, "stop when the fluid falls below this fraction of its initial count"),
-    _P("PartsOutMax", float, 1.0, "stop when more than this fraction of fluid particles is excluded"),
+    _P("DtAllParticles", int, 0, "1: the velocity limit of dt uses all particles, not only fluid/floating",
+       choices={0: "fluid only", 1: "all particles"}),
+    _P("TimeMax", float, None, "simulated time [s]", range=">0"),
+    _P("TimeOut", float, None, "output period [s]", range=">0"),
+    _P("TimeOutExtra", float, 0.001, "output period of motion/floating extras [s]", "ignored", range=">=0"),
+    _P("RhopOutMin", float, 700.0, "fluid particles with a lower density are excluded [kg/m^3]", range=">=0"),
+    _P("RhopOutMax", float, 1300.0, "fluid particles with a higher density are excluded [kg/m^3]", range=">0"),
+    _P("WrnPartsOut", int, 1, "warn when 1, 2, 5, 10, 20 ... % of the fluid particles are excluded", choices=_OFF_ON),
+    _P("MinFluidStop", float, 0.5, "stop (exit 2) when the fluid falls below this fraction of its initial count "
+                                   "(DualSPHysics' default 0 never stops; nnsph's 0.5: a run that lost half its "
+                                   "fluid has failed)", range="[0,1]"),
+    _P("PartsOutMax", float, 1.0, "stop (exit 2) when more than this fraction of the fluid particles is excluded "
+                                  "(1: no limit, as in DualSPHysics; a run that lost all its fluid always stops)",
+       range="[0,1]"),
     _P("XPeriodicIncY", float, None, "periodic in x; y shift of the image"),
     _P("XPeriodicIncZ", float, None, "periodic in x; z shift of the image"),
     _P("YPeriodicIncX", float, None, "periodic in y; x shift of the image"),
@@ -80,44 +150,61 @@ PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("XYPeriodic", float, None, "periodic in x and y"),
     _P("XZPeriodic", float, None, "periodic in x and z"),
     _P("YZPeriodic", float, None, "periodic in y and z"),
-    _P("Symmetry", int, 0, "y=0 mirror symmetry", "ignored"),
-    _P("IncZ", float, 0.0, "deprecated: extend the domain in z+ by this fraction", "deprecated"),
+    _P("Symmetry", int, 0, "y=0 mirror symmetry", "ignored", choices=_OFF_ON),
+    _P("IncZ", float, 0.0, "deprecated: extend the domain in z+ by this fraction", "deprecated", range=">=0"),
     _P("DomainFixed", str, None, "deprecated: fixed domain xmin:ymin:zmin:xmax:ymax:zmax", "deprecated"),
     *[_P(f"DomainFixed{a}{b}", float, None, f"deprecated: fixed domain {a}{b}", "deprecated")
       for a in "XYZ" for b in ("min", "max")],
-    _P("RheologyTreatment", int, 1, "1: single-phase Newtonian, 2: non-Newtonian multiphase (<nnphases>)"),
-    _P("VelocityGradientType", int, 1, "velocity gradient 1:FDA (per pair), 2:SPH (per particle)"),
-    _P("RelaxationDt", float, 0.2, "viscous time-step factor: dt_visc = h^2/(eta_max*RelaxationDt)"),
+    _P("RheologyTreatment", int, 1, "1: single-phase Newtonian, 2: non-Newtonian multiphase (<nnphases>)",
+       choices={1: "single-phase", 2: "multiphase <nnphases>"}),
+    _P("VelocityGradientType", int, 1, "velocity gradient 1:FDA (per pair), 2:SPH (per particle)",
+       choices={1: "FDA (per pair)", 2: "SPH (per particle)"}),
+    _P("RelaxationDt", float, 0.2, "viscous time-step factor: dt_visc = h^2/(eta_max*RelaxationDt)", range=">0"),
     # nnsph additions
-    _P("ViscousIntegration", str, "explicit", "viscous step: explicit | implicit (semi-implicit CG)", "nnsph"),
-    _P("ViscousTol", float, 1e-4, "implicit viscous step: CG stops at |r| <= tol*|r0| (relative to the step's viscous increment)", "nnsph"),
-    _P("ViscousMaxIter", int, 1000, "implicit viscous step: at most this many CG iterations per solve", "nnsph"),
-    _P("ViscousPicard", int, 1, "implicit viscous step: solves per step, eta re-evaluated from the new velocity before each further one", "nnsph"),
-    _P("ViscousAveraging", str, "harmonic", "pair viscosity of the laminar and stress operators: harmonic | arithmetic | geometric mean of the dynamic viscosities mu = rho*eta (GPUSPH's viscous averaging)", "nnsph"),
-    _P("ViscoCap", float, 0.0, "cap of the apparent kinematic viscosity [m^2/s] (0: default of nnsph.rheology.default_eta_cap: K + m*tau_y for n <= 1, none for n > 1 or bi-viscosity)", "nnsph"),
+    _P("ViscousIntegration", str, "explicit", "viscous step: explicit | implicit (semi-implicit CG)", "nnsph",
+       choices={"explicit": "explicit", "implicit": "semi-implicit (backward Euler, CG)"}),
+    _P("ViscousTol", float, 1e-4, "implicit viscous step: CG stops at |r| <= tol*|r0| (relative to the step's viscous increment)", "nnsph", range=">0"),
+    _P("ViscousMaxIter", int, 1000, "implicit viscous step: at most this many CG iterations per solve", "nnsph", range=">=1"),
+    _P("ViscousPicard", int, 1, "implicit viscous step: solves per step, eta re-evaluated from the new velocity before each further one", "nnsph", range=">=1"),
+    _P("ViscousAveraging", str, "harmonic", "pair viscosity of the laminar and stress operators: harmonic | arithmetic | geometric mean of the dynamic viscosities mu = rho*eta (GPUSPH's viscous averaging)", "nnsph",
+       choices={"harmonic": "harmonic mean of mu", "arithmetic": "arithmetic mean of mu", "geometric": "geometric mean of mu"}),
+    _P("ViscoCap", float, 0.0, "cap of the apparent kinematic viscosity [m^2/s] (0: default of nnsph.rheology.default_eta_cap: K + m*tau_y for n <= 1, none for n > 1 or bi-viscosity)", "nnsph", range=">=0"),
 ]}
 
 PERIODIC_KEYS = ("XPeriodicIncY", "XPeriodicIncZ", "YPeriodicIncX", "YPeriodicIncZ", "ZPeriodicIncX",
                  "ZPeriodicIncY", "XYPeriodic", "XZPeriodic", "YZPeriodic")
 
 
-def convert(key: str, raw: str, file: str | None = None, line: int | None = None):
-    """The typed value of ``<parameter key=.. value=raw>``; :class:`CaseError` for an unknown key or bad value."""
+def convert(key: str, raw: str, file: str | None = None, line: int | None = None, where: str | None = None):
+    """The typed and checked value of ``<parameter key=.. value=raw>`` (or of ``--set key=raw`` / a command-line
+    option: ``where`` names it); :class:`CaseError` for an unknown key, a value of the wrong type, a non-finite
+    number, a value outside the key's range or choices."""
     p = PARAMETERS.get(key)
     if p is None:
-        raise CaseError(f"unknown parameter key '{key}'{closest(key, PARAMETERS)}", file, line, "parameter")
+        raise CaseError(f"unknown parameter key '{key}'{closest(key, PARAMETERS)}", file or where, line,
+                        None if where else "parameter")
     try:
         if p.type is int:
             f = float(raw)
-            if f != int(f):
+            if math.isfinite(f) and f != int(f):
                 raise ValueError
-            return int(f)
-        if p.type is float:
-            return float(raw)
-        return str(raw)
-    except (TypeError, ValueError):
-        raise CaseError(f"parameter '{key}': value '{raw}' is not {p.type.__name__}", file, line,
-                        "parameter") from None
+            val = int(f) if math.isfinite(f) else f
+        elif p.type is float:
+            val = float(raw)
+        else:
+            val = str(raw)
+    except (TypeError, ValueError, OverflowError):
+        raise CaseError(f"parameter '{key}': value '{raw}' is not {p.type.__name__}", file or where, line,
+                        None if where else "parameter") from None
+    check(key, val, file, line, where)
+    return val
+
+
+def check(key: str, val, file: str | None = None, line: int | None = None, where: str | None = None) -> None:
+    """:class:`CaseError` (naming the file/line, or ``where``) when ``val`` is not admissible for ``key``."""
+    msg = PARAMETERS[key].problem(val)
+    if msg:
+        raise CaseError(f"parameter '{key}': {msg}", file or where, line, None if where else "parameter")
 
 
 def periodic_axes(params: dict) -> dict[str, tuple[float, float, float]]:

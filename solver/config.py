@@ -18,21 +18,18 @@ import numpy as np
 from nnsph.case import Case
 from nnsph import rheology
 from nnsph.errors import CaseError, NnsphError
+from nnsph import parameters as P
 from nnsph.parameters import PARAMETERS
 
-from nnsph.kernels import CUBIC, WENDLAND
-from .interactions import AVG_ARITHMETIC, AVG_GEOMETRIC, AVG_HARMONIC
+from .interactions import AVG_ARITHMETIC, AVG_GEOMETRIC, AVG_HARMONIC, VISC_ARTIFICIAL, VISC_MORRIS, VISC_STRESS
 
+# the allowed values of every option, with their names, are in the one table nnsph.parameters.PARAMETERS; the
+# codes below are the values the solver compares against (the ViscoTreatment codes are the kernels' own)
 VERLET, SYMPLECTIC = 1, 2
-VISC_ARTIFICIAL, VISC_MORRIS, VISC_STRESS = 1, 2, 3
 EXPLICIT, IMPLICIT = "explicit", "implicit"     # ViscousIntegration
 #: ViscousAveraging -> the code of the mean of μ = ρη in a viscous pair (solver.interactions.pair_visc)
 AVERAGING = {"harmonic": AVG_HARMONIC, "arithmetic": AVG_ARITHMETIC, "geometric": AVG_GEOMETRIC}
-VISC_NAMES = {VISC_ARTIFICIAL: "artificial (Monaghan 1992)", VISC_MORRIS: "laminar (Morris et al. 1997)",
-              VISC_STRESS: "stress divergence (pair stress 2μ̄ D'_ij, Shao & Lo 2003)"}
-DDT_NAMES = {0: "none", 1: "Molteni & Colagrossi 2009", 2: "Fourtakas et al. 2019 (inner fluid)",
-             3: "Fourtakas et al. 2019 (full)"}
-SHIFT_NAMES = {0: "none", 1: "ignore boundaries", 2: "ignore fixed boundaries", 3: "full"}
+VISC_NAMES, DDT_NAMES, SHIFT_NAMES = P.VISCO_TREATMENTS, P.DENSITY_DT, P.SHIFTING
 
 
 @dataclass
@@ -142,18 +139,15 @@ def resolve_options(case: Case) -> Options:
     p = case.param
     warnings: list[str] = []
 
-    def choice(key, allowed: dict):
-        v = p(key)
-        if v not in allowed:
-            raise _err(case, key, f"value {v} is not one of " + ", ".join(f"{k} ({n})" for k, n in allowed.items()))
-        return v
+    # every value given: finite, in its range / choices (the values of Run.xml were checked when it was read,
+    # command-line overrides given as numbers were not)
+    for key, val in case.parameters.items():
+        P.check(key, val, case.source)
 
-    def positive(key, strict=True):
+    def required(key):
         v = p(key)
         if v is None:
             raise _err(case, key, "is required (give it in <parameters> or on the command line)")
-        if (v <= 0) if strict else (v < 0):
-            raise _err(case, key, f"must be {'> 0' if strict else '>= 0'} (got {v})")
         return float(v)
 
     for key, val in case.parameters.items():
@@ -165,17 +159,13 @@ def resolve_options(case: Case) -> Options:
         elif st == "deprecated" and key != "DeltaSPH":
             warnings.append(f"parameter {key} is deprecated and ignored by nnsolve ({PARAMETERS[key].doc})")
 
-    kernel = choice("Kernel", {CUBIC: "cubic spline", WENDLAND: "Wendland"})
-    step = choice("StepAlgorithm", {VERLET: "Verlet", SYMPLECTIC: "Symplectic"})
+    kernel = p("Kernel")
+    step = p("StepAlgorithm")
     verlet_steps = int(p("VerletSteps"))
-    if verlet_steps < 1:
-        raise _err(case, "VerletSteps", f"must be >= 1 (got {verlet_steps})")
-    boundary = p("Boundary")
-    if boundary != 1:
-        raise _err(case, "Boundary", f"value {boundary}: only 1 (DBC) is implemented in nnsolve")
-    rt = choice("RheologyTreatment", {1: "single-phase", 2: "multiphase <nnphases>"})
-    vt = choice("ViscoTreatment", {VISC_ARTIFICIAL: "artificial", VISC_MORRIS: "laminar (Morris)",
-                                   VISC_STRESS: "SPH stress divergence"})
+    if p("Boundary") != 1:    # the table refuses 2 (mDBC) wherever it is read, gencase included
+        raise _err(case, "Boundary", "only 1 (DBC) is implemented in nnsolve")
+    rt = p("RheologyTreatment")
+    vt = p("ViscoTreatment")
     if vt == VISC_STRESS and rt != 2:
         raise _err(case, "ViscoTreatment", "value 3 (SPH stress divergence) needs RheologyTreatment=2 with "
                                            "<nnphases>")
@@ -184,24 +174,18 @@ def resolve_options(case: Case) -> Options:
         if vt == VISC_ARTIFICIAL or rt == 1:
             raise _err(case, "Visco", "is required (artificial viscosity alpha or laminar viscosity)")
         visco = 0.0
-    if visco < 0:
-        raise _err(case, "Visco", f"must be >= 0 (got {visco})")
     vbf = float(p("ViscoBoundFactor"))
-    if vbf < 0:
-        raise _err(case, "ViscoBoundFactor", f"must be >= 0 (got {vbf})")
-    ddt = choice("DensityDT", DDT_NAMES)
+    ddt = p("DensityDT")
     ddt_value = float(p("DensityDTvalue"))
     if "DeltaSPH" in case.parameters and "DensityDT" not in case.parameters and case.parameters["DeltaSPH"] > 0:
         ddt, ddt_value = 1, float(case.parameters["DeltaSPH"])
         warnings.append(f"deprecated DeltaSPH={ddt_value:g} read as DensityDT=1, DensityDTvalue={ddt_value:g}")
-    if ddt_value < 0:
-        raise _err(case, "DensityDTvalue", f"must be >= 0 (got {ddt_value})")
-    shifting = choice("Shifting", SHIFT_NAMES)
+    shifting = p("Shifting")
     shift_coef = float(p("ShiftCoef"))
     shift_tfs = float(p("ShiftTFS"))
     if shifting and shift_coef == 0:
         shifting = 0
-    vint = choice("ViscousIntegration", {EXPLICIT: "explicit", IMPLICIT: "semi-implicit (backward Euler, CG)"})
+    vint = p("ViscousIntegration")
     if vint == IMPLICIT:
         if vt != VISC_MORRIS:
             raise _err(case, "ViscousIntegration", f"value 'implicit' needs ViscoTreatment=2 (the Morris laminar "
@@ -209,29 +193,25 @@ def resolve_options(case: Case) -> Options:
         if step != SYMPLECTIC:
             raise _err(case, "ViscousIntegration", "value 'implicit' needs StepAlgorithm=2 (Symplectic): the "
                                                    "split viscous step does not fit Verlet's two-level update")
-    vavg = choice("ViscousAveraging", {k: f"{k} mean of mu" for k in AVERAGING})
-    visc_tol = positive("ViscousTol")
+    vavg = p("ViscousAveraging")
+    visc_tol = required("ViscousTol")
     visc_maxit = int(p("ViscousMaxIter"))
     visc_picard = int(p("ViscousPicard"))
-    if visc_maxit < 1:
-        raise _err(case, "ViscousMaxIter", f"must be >= 1 (got {visc_maxit})")
-    if visc_picard < 1:
-        raise _err(case, "ViscousPicard", f"must be >= 1 (got {visc_picard})")
     nn_phases = rt == 2 and any(ph.tau_yield != 0 or ph.hbp_n != 1 or ph.tau_max != 0 for ph in case.phases)
     if p("ViscoCap") not in (0, 0.0) and not nn_phases:
         warnings.append("ViscoCap has no effect on Newtonian phases")
-    vgt = choice("VelocityGradientType", {1: "FDA (per pair)", 2: "SPH (per particle)"})
+    vgt = p("VelocityGradientType")
     if nn_phases and vt == VISC_ARTIFICIAL:
         warnings.append("non-Newtonian phases with ViscoTreatment=1 (artificial viscosity): the law is not used")
 
     c = case.constants
     cfl = float(c.cflnumber)
-    if not cfl > 0:
+    if not (cfl > 0 and math.isfinite(cfl)):
         raise CaseError(f"cflnumber must be > 0 (got {cfl})", case.source, None, "cflnumber")
-    time_max = positive("TimeMax")
-    time_out = positive("TimeOut")
-    dt_ini = positive("DtIni", strict=False)
-    dt_fixed = positive("DtFixed", strict=False)
+    time_max = required("TimeMax")
+    time_out = required("TimeOut")
+    dt_ini = required("DtIni")
+    dt_fixed = required("DtFixed")
     table = None
     dtfile = p("DtFixedFile")
     if dtfile and dtfile.upper() != "NONE":
@@ -240,7 +220,7 @@ def resolve_options(case: Case) -> Options:
         table = read_dt_file(case, dtfile)
     cs_max = max([c.cs0] + [ph.csound for ph in case.phases if rt == 2])
     coef_dtmin = float(p("CoefDtMin"))
-    dt_min = positive("DtMin", strict=False) or coef_dtmin * c.h / cs_max
+    dt_min = required("DtMin") or coef_dtmin * c.h / cs_max
     rmin, rmax = float(p("RhopOutMin")), float(p("RhopOutMax"))
     if not rmin < rmax:
         raise _err(case, "RhopOutMin", f"RhopOutMin={rmin:g} must be below RhopOutMax={rmax:g}")
@@ -259,8 +239,6 @@ def resolve_options(case: Case) -> Options:
                    rheology_treatment=rt, periodic=periodic, warnings=warnings, velocity_gradient=vgt,
                    viscous_integration=vint, visc_tol=visc_tol, visc_maxit=visc_maxit, visc_picard=visc_picard,
                    viscous_averaging=vavg)
-    if rt == 2 and vt != VISC_ARTIFICIAL and opts.relaxation_dt <= 0:
-        raise _err(case, "RelaxationDt", f"must be > 0 (got {opts.relaxation_dt})")
     return opts
 
 

@@ -510,7 +510,7 @@ BAD = [
     ("missing TimeMax", {"parameters": PARAMETERS.replace('<parameter key="TimeMax" value="1" />', "")},
      "<parameters>", r"missing required parameter 'TimeMax'"),
     ("bad choice", {"parameters": PARAMETERS + '\n<parameter key="Kernel" value="3" />'}, 'key="Kernel"',
-     r"'Kernel': value '3' is not one of 1, 2"),
+     r"'Kernel': value 3 is not one of 1 \(cubic spline\), 2 \(Wendland C2\)"),
     ("+ on posmin", {"domain": '<simulationdomain><posmin x="default + 1" /></simulationdomain>'}, "<posmin",
      r"use '-' on <posmin>"),
     ("- on posmax", {"domain": '<simulationdomain><posmax z="default - 10%" /></simulationdomain>'}, "<posmax",
