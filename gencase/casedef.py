@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 from lxml import etree
 
-from nnsph import parameters as P
+from nnsph import memory, parameters as P
 from nnsph.case import Block, Case, Phase
 from nnsph.errors import CaseError, closest
 from nnsph.fileio import atomic_path
@@ -264,11 +264,15 @@ class _Geometry:
                 raise rd.error(pmax_el, f"pointmax.{a} equals pointmin.{a}: only y may be flat (a 2D case)")
         self.dim = 2 if pmin[1] == pmax[1] else 3
         self.dp, self.pmin, self.pmax = dp, pmin, pmax
-        nodes = 1
+        nodes = 1.0      # a float: dp = 1e-300 gives inf, not an OverflowError
         for lo, hi in zip(pmin, pmax):
-            nodes *= int((hi - lo) / dp * (1 + 1e-9)) + 1
+            nodes *= (hi - lo) / dp * (1 + 1e-9) + 1
         if nodes > 2_000_000_000:
             raise rd.error(el, f"the lattice pointmin..pointmax at dp={dp:g} has {nodes:.3g} nodes (limit 2e9)")
+        short = memory.shortfall(nodes * memory.GENCASE_BYTES_PER_NODE, f"the lattice pointmin..pointmax at "
+                                                                          f"dp={dp:g} ({nodes:.3g} nodes)")
+        if short:
+            raise rd.error(el, short)
         try:
             self.drawing = Drawing(pmin, pmax, dp, self.dim, lattice_bound=self.cd.lattice_bound,
                                    lattice_fluid=self.cd.lattice_fluid, basedir=str(self.casedir))

@@ -14,6 +14,7 @@ from pathlib import Path
 import click
 
 from nnsph.errors import NnsphError
+from nnsph.fileio import os_error_line
 
 
 def _case_path(arg: str) -> Path:
@@ -60,8 +61,11 @@ def main(case_def, out, vtk, dp, quiet):
     except NnsphError as exc:
         click.echo(f"gencase: error: {exc}", err=True)
         sys.exit(exc.exit_code)
-    except OSError as exc:
-        click.echo(f"gencase: error: cannot write {exc.filename or outbase}: {exc.strerror or exc}", err=True)
+    except OSError as exc:            # disk full, read-only OUT, a file where a directory should be ...
+        click.echo(f"gencase: error: {os_error_line(exc)}", err=True)
+        sys.exit(2)
+    except MemoryError:
+        click.echo("gencase: error: out of memory (a coarser dp or a smaller <definition> box)", err=True)
         sys.exit(2)
     if not quiet:
         click.echo(summary(gen, outbase))

@@ -23,6 +23,7 @@ Layout of ``<execution>``::
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -255,9 +256,12 @@ def load_case(path: str | Path) -> Case:
     def num(el, attr="value", kind=float):
         raw = el.get(attr)
         try:
-            return kind(raw)
-        except (TypeError, ValueError):
+            v = kind(raw)
+        except (TypeError, ValueError, OverflowError):
             raise CaseError(f"attribute {attr}='{raw}' is not a number", src, el.sourceline, el.tag) from None
+        if kind is float and not math.isfinite(v):
+            raise CaseError(f"attribute {attr}='{raw}' is not a finite number", src, el.sourceline, el.tag)
+        return v
 
     ct = ex.find("constants")
     vals: dict = {}

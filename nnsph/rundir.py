@@ -68,3 +68,54 @@ class RunDir:
         if not self.datadir.is_dir():
             return []
         return sorted(self.datadir.glob("PartOut_[0-9][0-9][0-9][0-9].npz"))
+
+
+class RunLock:
+    """``DIROUT/.nnsolve.lock``: one nnsolve per run directory.
+
+    The file holds the owner's pid and host; it is locked with ``flock`` while the run lasts, so a lock left by a
+    killed process (kill -9, a crash, a reboot) is stale and taken over at once (``note`` says so), while a live
+    owner makes a second nnsolve stop with one line naming its pid. The file stays after the run (removing it
+    would race with a process that has just opened it)."""
+
+    NAME = ".nnsolve.lock"
+
+    def __init__(self, dirout: str | Path):
+        self.path = Path(dirout) / self.NAME
+        self.note = ""
+        self._fh = None
+
+    def __enter__(self) -> "RunLock":
+        import fcntl
+        import os
+        import socket
+        fh = open(self.path, "a+", encoding="utf-8")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            owner = fh.read().strip() or "unknown pid"
+            fh.close()
+            raise NnsphError(f"{self.path.parent}: in use by another nnsolve ({owner}; lock file {self.path})") \
+                from None
+        fh.seek(0)
+        old = fh.read().strip()
+        if old:
+            self.note = f"  taking over the stale lock of a run that did not finish ({old})"
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+        fh.flush()
+        self._fh = fh
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        if self._fh is not None:
+            try:
+                self._fh.seek(0)
+                self._fh.truncate()        # an empty lock file: the run ended cleanly
+            except OSError:
+                pass
+            self._fh.close()               # releases the flock
+            self._fh = None
+        return False

@@ -43,8 +43,9 @@ SCHEMA_VERSION = 1
 TYPE_FIXED, TYPE_MOVING, TYPE_FLOATING, TYPE_FLUID = 0, 1, 2, 3
 TYPE_NAMES = {TYPE_FIXED: "fixed", TYPE_MOVING: "moving", TYPE_FLOATING: "floating", TYPE_FLUID: "fluid"}
 
-#: reason codes of excluded particles (``PartOut_NNNN.npz``)
-OUT_REASONS = {1: "out-position", 2: "out-density", 3: "out-move", 4: "nan"}
+#: reason codes of excluded particles (``PartOut_NNNN.npz``), set by the integrators (solver/integrators.py)
+OUT_POS, OUT_RHO, OUT_MOVE, OUT_NAN = 1, 2, 3, 4
+OUT_REASONS = {OUT_POS: "out-position", OUT_RHO: "out-density", OUT_MOVE: "out-move", OUT_NAN: "nan"}
 
 #: name -> (dtype, trailing shape)
 REQUIRED = {

@@ -13,11 +13,13 @@ from pathlib import Path
 import click
 
 from nnsph.errors import NnsphError
+from nnsph.fileio import os_error_line
 from nnsph.rundir import RunDir
 
 
 class _Group(click.Group):
-    """A click group that turns every NnsphError into one line on stderr and exit code 2."""
+    """A click group that turns every NnsphError, OS error and MemoryError into one line on stderr and exit
+    code 2."""
 
     def invoke(self, ctx):
         try:
@@ -25,6 +27,12 @@ class _Group(click.Group):
         except NnsphError as exc:
             click.echo(f"nnpost: error: {exc}", err=True)
             sys.exit(exc.exit_code)
+        except OSError as exc:        # read-only output directory, disk full, a missing path ...
+            click.echo(f"nnpost: error: {os_error_line(exc)}", err=True)
+            sys.exit(2)
+        except MemoryError:
+            click.echo("nnpost: error: out of memory (select fewer parts or fields)", err=True)
+            sys.exit(2)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})

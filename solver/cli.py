@@ -13,25 +13,39 @@ import sys
 
 import click
 
+from nnsph import parameters as P
 from nnsph.errors import NnsphError
+from nnsph.fileio import os_error_line
 from nnsph.parameters import PARAMETERS
 
-_DDT = {"none": 0, "0": 0, "1": 1, "2": 2, "3": 3}
-_SHIFT = {"none": 0, "0": 0, "nobound": 1, "1": 1, "nofixed": 2, "2": 2, "full": 3, "3": 3}
+
+def _choices(key: str) -> dict[str, object]:
+    """Command-line spellings of an option of the table → its value (the words, then the values themselves)."""
+    prm = PARAMETERS[key]
+    return {**(prm.words or {}), **{str(v): v for v in prm.choices}}
+
+
+_DDT = _choices("DensityDT")
+_SHIFT = _choices("Shifting")
 
 
 def _kv(values) -> dict:
-    """``--set KEY=VALUE`` pairs → {key: value string}; unknown keys fail with a "did you mean"."""
-    from nnsph.errors import closest
+    """``--set KEY=VALUE`` pairs → {key: typed value}, checked by the table (unknown key: "did you mean")."""
     out = {}
     for item in values:
         if "=" not in item:
             _fail(f"--set '{item}': expected KEY=VALUE")
         key, val = item.split("=", 1)
-        if key not in PARAMETERS:
-            _fail(f"--set: unknown parameter key '{key}'{closest(key, PARAMETERS)}")
-        out[key] = val
+        out[key] = _convert(key, val, f"--set {item}")
     return out
+
+
+def _convert(key: str, value, where: str):
+    """The typed, checked value of an option (one line naming the option on a bad value)."""
+    try:
+        return P.convert(key, str(value), where=where)
+    except NnsphError as exc:
+        _fail(str(exc))
 
 
 @click.command(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -39,7 +53,7 @@ def _kv(values) -> dict:
 @click.argument("dirout", required=False)
 @click.option("--tmax", type=float, help="simulated time [s] (TimeMax)")
 @click.option("--tout", type=float, help="time between snapshots [s] (TimeOut)")
-@click.option("--threads", type=int, help="number of threads (default: all cores)")
+@click.option("--threads", type=int, help="number of threads (default: all cores; --resume: the run's own)")
 @click.option("--symplectic", "algo", flag_value=2, help="Symplectic time integration (StepAlgorithm=2)")
 @click.option("--verlet", "algo", flag_value=1, help="Verlet time integration (StepAlgorithm=1)")
 @click.option("--verlet-steps", type=int, help="Verlet: an Euler step every N steps (VerletSteps)")
@@ -55,10 +69,10 @@ def _kv(values) -> dict:
 @click.option("--shifting", type=click.Choice(list(_SHIFT)), help="shifting: none, nobound, nofixed, full")
 @click.option("--shift-coef", type=float, help="shifting coefficient (ShiftCoef)")
 @click.option("--shift-tfs", type=float, help="free-surface threshold of shifting (ShiftTFS)")
-@click.option("--viscous", "viscous", type=click.Choice(["explicit", "implicit"]),
+@click.option("--viscous", "viscous", type=click.Choice(list(PARAMETERS["ViscousIntegration"].choices)),
               help="viscous step: explicit, or implicit (backward Euler for the Morris operator, CG; "
                    "ViscousIntegration)")
-@click.option("--viscous-averaging", type=click.Choice(["harmonic", "arithmetic", "geometric"]),
+@click.option("--viscous-averaging", type=click.Choice(list(PARAMETERS["ViscousAveraging"].choices)),
               help="mean of the two dynamic viscosities in a laminar/stress pair (ViscousAveraging)")
 @click.option("--dt-fixed", type=float, help="fixed time step [s] (DtFixed)")
 @click.option("--dt-ini", type=float, help="first time step [s] (DtIni)")
@@ -78,61 +92,51 @@ def main(case, dirout, tmax, tout, threads, algo, verlet_steps, kernel, visco_ar
     With --resume, CASE may be omitted when DIROUT is given (nnsolve --resume DIROUT), or CASE alone names
     the run directory's case (its directory is DIROUT).
     """
-    from solver.run import RunRequest, run
+    from solver.run import RunRequest, RunStopped, run
 
-    ov: dict = {}
-    if tmax is not None:
-        ov["TimeMax"] = tmax
-    if tout is not None:
-        ov["TimeOut"] = tout
-    if algo is not None:
-        ov["StepAlgorithm"] = algo
-    if verlet_steps is not None:
-        ov["VerletSteps"] = verlet_steps
-    if kernel is not None:
-        ov["Kernel"] = kernel
     if visco_art is not None and visco_lam is not None:
         _fail("--visco-art and --visco-lam exclude each other")
-    if visco_art is not None:
-        ov.update(ViscoTreatment=1, Visco=visco_art)
-    if visco_lam is not None:
-        ov.update(ViscoTreatment=2, Visco=visco_lam)
-    if visco_bound_factor is not None:
-        ov["ViscoBoundFactor"] = visco_bound_factor
-    if ddt is not None:
-        ov["DensityDT"] = _DDT[ddt]
-    if ddt_value is not None:
-        ov["DensityDTvalue"] = ddt_value
-    if shifting is not None:
-        ov["Shifting"] = _SHIFT[shifting]
-    if shift_coef is not None:
-        ov["ShiftCoef"] = shift_coef
-    if shift_tfs is not None:
-        ov["ShiftTFS"] = shift_tfs
-    if viscous is not None:
-        ov["ViscousIntegration"] = viscous
-    if viscous_averaging is not None:
-        ov["ViscousAveraging"] = viscous_averaging
-    if dt_fixed is not None:
-        ov["DtFixed"] = dt_fixed
-    if dt_ini is not None:
-        ov["DtIni"] = dt_ini
-    if dt_min is not None:
-        ov["DtMin"] = dt_min
+    # option -> (parameter key, value): every value typed and range-checked by the table, the option named
+    def opt(flag, key, value, given=True):
+        return (flag, key, value if given else None)
+
+    given = [opt("--tmax", "TimeMax", tmax), opt("--tout", "TimeOut", tout),
+             opt("StepAlgorithm", "StepAlgorithm", algo),
+             opt("--verlet-steps", "VerletSteps", verlet_steps), opt("Kernel", "Kernel", kernel),
+             opt("--visco-art", "ViscoTreatment", 1, visco_art is not None), opt("--visco-art", "Visco", visco_art),
+             opt("--visco-lam", "ViscoTreatment", 2, visco_lam is not None), opt("--visco-lam", "Visco", visco_lam),
+             opt("--visco-bound-factor", "ViscoBoundFactor", visco_bound_factor),
+             opt("--ddt", "DensityDT", _DDT.get(ddt)), opt("--ddt-value", "DensityDTvalue", ddt_value),
+             opt("--shifting", "Shifting", _SHIFT.get(shifting)), opt("--shift-coef", "ShiftCoef", shift_coef),
+             opt("--shift-tfs", "ShiftTFS", shift_tfs), opt("--viscous", "ViscousIntegration", viscous),
+             opt("--viscous-averaging", "ViscousAveraging", viscous_averaging), opt("--dt-fixed", "DtFixed", dt_fixed),
+             opt("--dt-ini", "DtIni", dt_ini), opt("--dt-min", "DtMin", dt_min)]
     if rhopout is not None:
         try:
             lo, hi = (float(v) for v in rhopout.split(":"))
         except ValueError:
             _fail(f"--rhopout '{rhopout}': expected MIN:MAX")
-        ov.update(RhopOutMin=lo, RhopOutMax=hi)
+        given += [("--rhopout", "RhopOutMin", lo), ("--rhopout", "RhopOutMax", hi)]
+    ov: dict = {key: _convert(key, val, flag) for flag, key, val in given if val is not None}
     ov.update(_kv(sets))
+    if threads is not None and threads < 1:
+        _fail(f"--threads {threads}: must be >= 1")
+    if nsteps is not None and nsteps < 1:
+        _fail(f"--nsteps {nsteps}: must be >= 1")
     if resume and case and not dirout and os.path.isdir(case):
         case, dirout = None, case
     try:
         run(RunRequest(case=case, dirout=dirout, overrides=ov, resume=resume, quiet=quiet, threads=threads,
                        nsteps=nsteps))
+    except RunStopped as exc:         # SIGINT / SIGTERM: the state is safe in a Part; not a completed run
+        click.echo(f"nnsolve: stopped: {exc}", err=True)
+        sys.exit(128 + exc.signum)
     except NnsphError as exc:
         _fail(str(exc))
+    except OSError as exc:            # disk full, permissions, a file where a directory should be ...
+        _fail(os_error_line(exc))
+    except MemoryError:
+        _fail("out of memory (the case does not fit: fewer particles, a coarser dp or a smaller domain)")
     except KeyboardInterrupt:
         click.echo("nnsolve: aborted", err=True)
         sys.exit(130)

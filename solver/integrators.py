@@ -29,7 +29,7 @@ import math
 
 from numba import njit, prange
 
-OUT_POS, OUT_RHO, OUT_MOVE = 1, 2, 3
+from nnsph.snapshot import OUT_MOVE, OUT_POS, OUT_RHO  # the exclusion codes, declared once with their names
 
 
 @njit(cache=True, inline="always")

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from nnsph import rheology
+from nnsph import memory, rheology
 from nnsph.case import Case
 from nnsph.errors import CaseError, RunError
 from nnsph.snapshot import TYPE_FLOATING, TYPE_FLUID, TYPE_MOVING, TYPE_NAMES, Snapshot
@@ -149,6 +149,12 @@ class Simulation:
         glo[d.periodic] -= reach
         ghi[d.periodic] += reach
         self.grid = Grid.covering(glo, ghi, reach, self.dim, STENCIL_REACH)
+        short = memory.shortfall(self.grid.ncells * memory.SOLVER_BYTES_PER_CELL + n0 * (
+            memory.SOLVER_BYTES_PER_PARTICLE + self.nthreads * memory.SOLVER_BYTES_PER_PARTICLE_THREAD),
+            f"{n0} particles in {self.grid.ncells:.3g} grid cells")
+        if short:       # refused before allocating (nnsph.memory)
+            raise CaseError(f"{short}: a smaller <simulationdomain> or a coarser dp", case.source, None,
+                            "simulationdomain")
         self.isize = 1.0 / self.grid.size
         self.cbeg = np.zeros(self.grid.ncells + 1, np.int32)
         self.cptr = np.zeros(self.grid.ncells, np.int32)
@@ -507,9 +513,36 @@ class Simulation:
         what = ", ".join(name for name, v in checks.items() if v[i])
         where = prev_pos[i] if prev_pos is not None and np.all(np.isfinite(prev_pos[i])) else p.pos[i]
         kind = TYPE_NAMES[int(self.type_of[p.idp[i]])]
+        term, advice = self._nonfinite_term(i)
         raise RunError(f"non-finite {what} at step {self.nstep + 1} (t={self.t:.6g} s, dt={self.last_dt:.3g} s): "
                        f"{kind} particle idp={p.idp[i]} near ({where[0]:.6g}, {where[1]:.6g}, {where[2]:.6g}); "
-                       f"{idx.size} particle(s) affected — try a smaller CFL or DtFixed")
+                       f"{idx.size} particle(s) affected; {term} — {advice}")
+
+    def _nonfinite_term(self, i: int) -> tuple[str, str]:
+        """Which term of the last evaluation went non-finite at particle ``i`` (sorted index), and what to try.
+
+        A diagnosis after the failure, from what the last force pass left (η and p of the particles, the per-thread
+        sums of continuity, density diffusion, shifting and acceleration): nothing is added to the step loop."""
+        p = self.p
+        with np.errstate(all="ignore"):
+            ace = self.bace[:, i].sum(axis=0)
+            ar, dd = self.bar[:, i].sum(), self.bdd[:, i].sum()
+            sh = self.bsh[:, i].sum(axis=0) if self.bsh.shape[1] > i else np.zeros(4)
+        if not np.isfinite(p.eta[i]):
+            return "the term that went non-finite: rheology (the apparent viscosity of the law)", \
+                "check the law's parameters and ViscoCap"
+        if not np.isfinite(p.press[i]):
+            return "the term that went non-finite: pressure (the equation of state)", \
+                "try a smaller CFL or DtFixed, or a larger sound speed"
+        bad = [name for name, v in (("continuity (density rate)", ar), ("density diffusion", dd),
+                                     ("shifting", sh), ("momentum (pressure gradient + viscous force)", ace))
+               if not np.all(np.isfinite(v))]
+        if bad:
+            advice = {"density diffusion": "lower DensityDTvalue", "shifting": "lower |ShiftCoef|"}.get(
+                bad[0], "try a smaller CFL or DtFixed (the 32-bit force sums overflow above 3.4e38)")
+            return "term(s) that went non-finite: " + ", ".join(bad), advice
+        return (f"the terms were finite (|a|={float(np.linalg.norm(ace)):.3g} m/s^2, drho/dt={float(ar + dd):.3g} "
+                "kg/m^3/s): the update overflowed", "try a smaller CFL or DtFixed")
 
     # -- output ----------------------------------------------------------------------------------------------------
     def snapshot_arrays(self, with_shear: bool = True) -> dict[str, np.ndarray]:

@@ -101,6 +101,13 @@ def test_resume_equals_uninterrupted(tmp_path, which):
     _same_parts(full, part)
     rows = (part / "Run.csv").read_text().splitlines()
     assert len(rows) == len(list_parts(part / "data")) + 1
+    # the row of an interrupted-and-resumed interval covers all its steps, as the uninterrupted run's row does
+    ra, rb = list(csv.DictReader(open(full / "Run.csv"))), list(csv.DictReader(open(part / "Run.csv")))
+    for a, b in zip(ra, rb):
+        for col in ("part", "time", "steps", "dt_min", "dt_max", "dt_limit", "particles", "excluded"):
+            assert a[col] == b[col], (a["part"], col, a[col], b[col])
+        if a["dt_mean"]:
+            assert float(a["dt_mean"]) == pytest.approx(float(b["dt_mean"]), rel=1e-12)
 
 
 def test_sigint_writes_final_snapshot_and_resumes(tmp_path):
@@ -114,11 +121,13 @@ def test_sigint_writes_final_snapshot_and_resumes(tmp_path):
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 128 + signal.SIGINT, err        # not a completed run: 128 + the signal
+    assert "stopped" in err and "finished" not in err and len(err.strip().splitlines()) == 1, err
     last = list_parts(data)[-1]
     s = read_snapshot(last)
     assert s.meta["reason"] == "interrupted" and 0 < s.meta["time"] < 3.0
-    assert "received SIGINT" in (tmp_path / "sig" / "Run.log").read_text()
+    log = (tmp_path / "sig" / "Run.log").read_text()
+    assert "stopped: received SIGINT" in log and "finished" not in log
     for p in list_parts(data):
         read_snapshot(p)                         # every snapshot readable
     # resume to a shorter end and compare with an uninterrupted run to the same end
@@ -135,20 +144,37 @@ def test_nan_stops_with_diagnosis(tmp_path):
                            params={"Visco": 0.1, "TimeMax": 0.1, "TimeOut": 0.025})
     base = _write_case(tmp_path, case, snap)
     run(RunRequest(str(base), str(tmp_path / "nan"), quiet=True, nsteps=70))
-    last = list_parts(tmp_path / "nan" / "data")[-1]
-    s = read_snapshot(last)
+    s = read_snapshot(list_parts(tmp_path / "nan" / "data")[-1])
     k = int(np.nonzero(s["type"] == 3)[0][5])
-    s.arrays["vel"][k] = (np.nan, 0.0, 0.0)
-    write_snapshot(last, s.arrays, s.meta)
-    with pytest.raises(RunError) as exc:
-        run(RunRequest(None, str(tmp_path / "nan"), quiet=True, resume=True))
+    idp = int(s["idp"][k])
+    import solver.simulation as simulation
+    advance = simulation.Simulation.advance
+
+    def poisoned(self):                      # a NaN velocity enters the state before the next step
+        i = int(np.nonzero((self.p.idp[: self.p.m] == idp) & (self.p.img[: self.p.m] == 0))[0][0])
+        self.p.vel[i] = (np.nan, 0.0, 0.0)
+        return advance(self)
+
+    simulation.Simulation.advance = poisoned
+    try:
+        with pytest.raises(RunError) as exc:
+            run(RunRequest(None, str(tmp_path / "nan"), quiet=True, resume=True))
+    finally:
+        simulation.Simulation.advance = advance
     msg = str(exc.value)
     assert "non-finite" in msg and "idp=" in msg and f"step {s.meta['step'] + 1}" in msg and "\n" not in msg
+    # the term is named: the NaN velocity enters continuity and the momentum equation of the pass
+    assert "term(s) that went non-finite: continuity" in msg and "momentum" in msg, msg
     for p in list_parts(tmp_path / "nan" / "data"):
         read_snapshot(p)
     assert "stopped: non-finite" in (tmp_path / "nan" / "Run.log").read_text()
+    # a NaN in the snapshot itself is refused where it enters, naming the file and the particle
+    last = list_parts(tmp_path / "nan" / "data")[-1]
+    s.arrays["vel"][k] = (np.nan, 0.0, 0.0)
+    write_snapshot(last, s.arrays, s.meta)
     r = CliRunner().invoke(main, ["--resume", str(tmp_path / "nan"), "--quiet"])
-    assert r.exit_code == 2 and "non-finite" in r.output and len(r.output.strip().splitlines()) == 1
+    assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1, r.output
+    assert f"non-finite vel of particle idp={idp}" in r.output and last.name in r.output
 
 
 def test_excluded_particles_and_mass_bookkeeping(tmp_path):

@@ -1,0 +1,296 @@
+"""Reliability of the three programs: no traceback, no silent success, no lost row.
+
+Each failure mode is provoked for real (or by a fault injected into the writer, for a full disk) and checked for:
+exit code 2 (128 + signal for a stop), one line naming the cause, nothing half-written, the earlier outputs intact,
+every Run.csv row present."""
+
+import csv
+import errno
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from gencase.cli import main as gencase_main
+from nnsph import memory
+from nnsph import parameters as P
+from nnsph.errors import CaseError
+from nnsph.fileio import temp_files
+from nnsph.rundir import RunLock
+from nnsph.snapshot import list_parts, read_snapshot, write_snapshot
+from postprocess.cli import main as nnpost_main
+from solver.cli import main as nnsolve_main
+from solver.run import Progress, RunRequest, _hms, run
+from solver_helpers import tank_case
+
+ROOT = Path(__file__).resolve().parents[1]
+POISEUILLE_DEF = ROOT / "cases" / "CasePoiseuille" / "CasePoiseuille_Def.xml"
+
+
+def _tank(tmp_path, name="T", **params):
+    p = {"DensityDT": 2, "Visco": 0.1, "TimeMax": 0.02, "TimeOut": 0.005}
+    p.update(params)
+    case, snap = tank_case(dp=0.04, width=0.32, height=0.4, fluid_h=0.2, params=p)
+    d = tmp_path / "out"
+    d.mkdir(exist_ok=True)
+    case.name = name
+    case.write(d / f"{name}.xml")
+    write_snapshot(d / f"{name}.npz", snap.arrays, snap.meta)
+    return d / name
+
+
+def _one_line_error(r, *texts, code=2):
+    assert r.exit_code == code, (r.exit_code, r.output, r.exception)
+    lines = [ln for ln in r.output.strip().splitlines() if ": warning: " not in ln]    # warnings may precede it
+    assert len(lines) == 1 and "Traceback" not in r.output, r.output
+    for t in texts:
+        assert t in r.output, (t, r.output)
+    return r.output
+
+
+def _csv_parts(dirout):
+    return [int(r["part"]) for r in csv.DictReader(open(Path(dirout) / "Run.csv"))]
+
+
+def _all_readable(dirout):
+    parts = list_parts(Path(dirout) / "data")
+    for p in parts:
+        read_snapshot(p)
+    assert not temp_files(Path(dirout) / "data") and not temp_files(dirout)
+    return [int(p.stem[5:]) for p in parts]
+
+
+# ------------------------------------------------------------------------------------ runs that fail must say so
+def test_all_fluid_lost_stops_with_diagnosis(tmp_path):
+    """The reproduction of the issue: CasePoiseuille at dp = 0.05 with a fixed dt of 0.1 s throws all the fluid out
+    by t = 0.5 s. The run stops (exit 2) with which particles, when and why, and the state of that moment is the
+    last Part; so does CFL = 5 (more than half of the fluid lost: nnsph's default MinFluidStop = 0.5)."""
+    g = CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "p" / "p"), "--dp", "0.05", "-q"])
+    assert g.exit_code == 0, g.output
+    r = CliRunner().invoke(nnsolve_main, [str(tmp_path / "p" / "p"), str(tmp_path / "d"), "--tmax", "2", "--tout",
+                                          "0.01", "--dt-fixed", "0.1", "--quiet"])
+    _one_line_error(r, "all 779 fluid particles excluded by t=0.5 s", "out-density", "out-move", "the first, idp=",
+                    "density", "speed")
+    parts = _all_readable(tmp_path / "d")
+    assert _csv_parts(tmp_path / "d") == parts
+    assert read_snapshot(list_parts(tmp_path / "d" / "data")[-1]).meta["reason"] == "parts-out"
+    xml = tmp_path / "p" / "p.xml"
+    xml.write_text(xml.read_text().replace('<cflnumber value="0.1"/>', '<cflnumber value="5"/>'))
+    r = CliRunner().invoke(nnsolve_main, [str(tmp_path / "p" / "p"), str(tmp_path / "c"), "--quiet"])
+    _one_line_error(r, "less than MinFluidStop=0.5 of the fluid is left")
+
+
+def test_parts_out_max_stops(tmp_path):
+    """PartsOutMax=0: the first excluded particle stops the run (a fraction of the fluid, as in DualSPHysics)."""
+    case, snap = tank_case(dp=0.04, width=0.32, height=0.4, fluid_h=0.2,
+                           params={"Visco": 0.1, "TimeMax": 0.05, "TimeOut": 0.025, "RhopOutMin": 1.0,
+                                   "RhopOutMax": 1e6, "PartsOutMax": 0.0})
+    top = int(np.argmax(np.where(snap["type"] == 3, snap["pos"][:, 2], -np.inf)))
+    snap.arrays["vel"][top] = (0.0, 0.0, 60.0)
+    d = tmp_path / "out"
+    d.mkdir()
+    case.write(d / "T.xml")
+    write_snapshot(d / "T.npz", snap.arrays, snap.meta)
+    r = CliRunner().invoke(nnsolve_main, [str(d / "T"), str(tmp_path / "x"), "--quiet"])
+    _one_line_error(r, "PartsOutMax=0", f"idp={int(snap['idp'][top])}", "out-position")
+    assert _csv_parts(tmp_path / "x") == _all_readable(tmp_path / "x")
+
+
+# --------------------------------------------------------------------------------------------- the output side
+def test_disk_full_is_one_line_and_resumable(tmp_path, monkeypatch):
+    """ENOSPC on the 4th snapshot (a fault injected into the writer): exit 2 with one line, Run.log says why, the
+    Parts before are intact and listed in Run.csv, no temporary file stays; --resume then finishes the run."""
+    base = _tank(tmp_path)
+    calls = {"n": 0}
+    savez = np.savez
+
+    def full(path, *a, **k):
+        calls["n"] += 1
+        if calls["n"] >= 4:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        return savez(path, *a, **k)
+
+    monkeypatch.setattr(np, "savez", full)
+    r = CliRunner().invoke(nnsolve_main, [str(base), str(tmp_path / "full"), "--quiet", "--threads", "1"])
+    _one_line_error(r, "disk full", "intact", "--resume")
+    assert "*** stopped:" in (tmp_path / "full" / "Run.log").read_text()
+    parts = _all_readable(tmp_path / "full")
+    assert parts == [0, 1, 2] and _csv_parts(tmp_path / "full") == parts
+    monkeypatch.setattr(np, "savez", savez)
+    r = CliRunner().invoke(nnsolve_main, ["--resume", str(tmp_path / "full"), "--quiet"])
+    assert r.exit_code == 0, r.output
+    assert _csv_parts(tmp_path / "full") == _all_readable(tmp_path / "full") == [0, 1, 2, 3, 4]
+
+
+def test_file_as_dirout_and_missing_resume_dir(tmp_path):
+    base = _tank(tmp_path)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(afile), "--quiet"]), "not a directory")
+    _one_line_error(CliRunner().invoke(nnsolve_main, ["--resume", str(tmp_path / "nonexistent"), "--quiet"]),
+                    f"{tmp_path / 'nonexistent'}: no such run directory")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+def test_read_only_dirout(tmp_path):
+    base = _tank(tmp_path)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(ro / "run"), "--quiet"]),
+                        "permission denied")
+    finally:
+        ro.chmod(0o755)
+
+
+def test_os_errors_of_nnpost_and_gencase_are_one_line(tmp_path, monkeypatch):
+    """The generic catch of nnpost and gencase: an OSError anywhere (here: a read-only file system on write)."""
+    base = _tank(tmp_path)
+    assert CliRunner().invoke(nnsolve_main, [str(base), str(tmp_path / "run"), "--quiet"]).exit_code == 0
+
+    def refuse(*a, **k):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(tmp_path / "run" / "vtk"))
+
+    import nnsph.fileio
+    monkeypatch.setattr(nnsph.fileio.tempfile, "mkstemp", refuse)
+    _one_line_error(CliRunner().invoke(nnpost_main, ["vtk", str(tmp_path / "run")]), "read-only file system")
+    _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "g" / "p"), "-q"]),
+                    "read-only file system")
+
+
+# ------------------------------------------------------------------------------------------- records and resume
+def test_csv_rows_recovered_and_garbage_csv(tmp_path):
+    """The Run.csv row lost between a Part's rename and the CSV update (kill -9) and a garbage Run.csv are rebuilt
+    from the Parts' meta on resume; stale temporary files of a killed writer are removed."""
+    base = _tank(tmp_path)
+    d = tmp_path / "run"
+    run(RunRequest(str(base), str(d), quiet=True, nsteps=30))
+    rows = (d / "Run.csv").read_text().splitlines()
+    (d / "Run.csv").write_text("\n".join(rows[:-1]) + "\n")          # the last Part's row never made it
+    stale = d / "data" / ".Part_0009.npz.ab12cd34.npz"
+    stale.write_bytes(b"half a snapshot")
+    run(RunRequest(None, str(d), quiet=True, resume=True, nsteps=10))
+    assert not stale.exists() and "temporary file" in (d / "Run.log").read_text()
+    assert _csv_parts(d) == _all_readable(d)
+    (d / "Run.csv").write_bytes(os.urandom(3000))
+    run(RunRequest(None, str(d), quiet=True, resume=True))
+    assert _csv_parts(d) == _all_readable(d) == list(range(5))
+    assert "unreadable" in (d / "Run.log").read_text()
+
+
+def test_threads_recorded_and_used_by_resume(tmp_path):
+    import numba
+    base = _tank(tmp_path)
+    d = tmp_path / "run"
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    run(RunRequest(str(base), str(d), quiet=True, nsteps=10, threads=1))
+    assert '<nnsolve threads="1"/>' in (d / "Run.xml").read_text()
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    run(RunRequest(None, str(d), quiet=True, resume=True, nsteps=5))
+    assert numba.get_num_threads() == 1
+    assert '<nnsolve threads="1"/>' in (d / "Run.xml").read_text()
+
+
+def test_lock_refuses_a_second_nnsolve_and_takes_over_a_stale_one(tmp_path):
+    base = _tank(tmp_path)
+    d = tmp_path / "run"
+    d.mkdir()
+    with RunLock(d):
+        out = _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(d), "--quiet"]), "in use by another")
+        assert f"pid {os.getpid()}" in out
+    (d / RunLock.NAME).write_text("pid 999999 on elsewhere\n")      # a killed owner's lock: no flock held
+    assert CliRunner().invoke(nnsolve_main, [str(base), str(d), "--quiet", "--nsteps", "3"]).exit_code == 0
+    assert "stale lock" in (d / "Run.log").read_text()
+
+
+# ------------------------------------------------------------------------------------ numbers checked at entry
+@pytest.mark.parametrize("args, text", [
+    (["--tmax", "nan"], "TimeMax"), (["--tout", "nan"], "TimeOut"), (["--dt-fixed", "nan"], "DtFixed"),
+    (["--tmax", "-1"], "must be > 0"), (["--set", "DtFixed=inf"], "not a finite number"),
+    (["--set", "Visco=inf"], "Visco"), (["--threads", "0"], "--threads 0"), (["--nsteps", "-1"], "--nsteps -1"),
+    (["--set", "PartsOutMax=-1"], "between 0 and 1"), (["--set", "Boundary=2"], "mDBC"),
+    (["--set", "VerletSteps=0"], ">= 1"), (["--shift-tfs", "-1"], "ShiftTFS"),
+])
+def test_numbers_refused_where_they_enter(tmp_path, args, text):
+    base = _tank(tmp_path)
+    out = _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(tmp_path / "r")] + args + ["--quiet"]),
+                          text)
+    assert not (tmp_path / "r" / "data").exists(), out      # refused before anything is written
+
+
+def test_nonfinite_xml_attribute_is_refused(tmp_path):
+    base = _tank(tmp_path)
+    xml = base.with_suffix(".xml")
+    xml.write_text(xml.read_text().replace('<cflnumber value="0.2"/>', '<cflnumber value="nan"/>'))
+    _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(tmp_path / "r"), "--quiet"]),
+                    "not a finite number", "cflnumber")
+
+
+def test_gencase_parameter_checks_and_memory_refusal(tmp_path, monkeypatch):
+    src = POISEUILLE_DEF.read_text()
+    bad = tmp_path / "Bad_Def.xml"
+    bad.write_text(src.replace('key="TimeOut" value="0.05"', 'key="TimeOut" value="nan"'))
+    _one_line_error(CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"]),
+                    "TimeOut", "not a finite number", "Bad_Def.xml:")
+    bad.write_text(src.replace('<parameter key="Boundary" value="1"', '<parameter key="Boundary" value="2"')
+                   if 'key="Boundary"' in src else
+                   src.replace("<parameters>", '<parameters><parameter key="Boundary" value="2" />', 1))
+    _one_line_error(CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"]),
+                    "mDBC", "Bad_Def.xml:")
+    # a lattice far beyond any memory: refused at once, naming the count and the bytes
+    _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "o" / "p"), "-q",
+                                                      "--dp", "1e-300"]), "nodes")
+    monkeypatch.setattr(memory, "available", lambda: 2 ** 30)
+    out = _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "o" / "p"), "-q",
+                                                            "--dp", "1e-4"]), "nodes", "GiB", "1 GiB is available")
+    assert not (tmp_path / "o").exists(), out
+
+
+def test_nnsolve_memory_refusal(tmp_path):
+    """A huge <simulationdomain>: refused before the grid is allocated, with the particle and cell counts."""
+    base = _tank(tmp_path)
+    xml = base.with_suffix(".xml")
+    text = xml.read_text()
+    import re
+    text = re.sub(r'(<posmax [^>]*z=")[^"]*"', r'\g<1>1e9"', text)
+    xml.write_text(text)
+    _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(tmp_path / "r"), "--quiet"]),
+                    "grid cells", "TiB", "of memory")
+
+
+# ----------------------------------------------------------------------------------------------- the option table
+def test_every_used_key_is_read_by_resolve_options(monkeypatch):
+    """A key marked used (status used / nnsph) is read by solver.config.resolve_options or phase_table; keys
+    DualSPHysics reads and nnsolve does not are marked ignored (SlipMode, MDBCCorrector, FtPause ...)."""
+    from nnsph.case import Case
+    from solver.config import phase_table, resolve_options
+    from solver_helpers import make_case, newtonian_phase
+    read = set()
+    param = Case.param
+    monkeypatch.setattr(Case, "param", lambda self, key: (read.add(key), param(self, key))[1])
+    for params in ({}, {"RheologyTreatment": 2, "ViscoTreatment": 2, "DtFixedFile": "NONE"}):
+        case = make_case(parameters=params, phases=[newtonian_phase()])
+        opts = resolve_options(case)
+        phase_table(case, opts, 1)
+    used = {k for k, p in P.PARAMETERS.items() if p.read}
+    assert used - read - set(P.PERIODIC_KEYS) == set()
+    for key in ("SlipMode", "MDBCCorrector", "FtPause"):
+        assert P.PARAMETERS[key].status == "ignored"
+
+
+def test_table_checks():
+    assert P.convert("TimeMax", "0.5") == 0.5
+    for key, raw, text in [("TimeMax", "nan", "finite"), ("TimeMax", "0", "> 0"), ("Kernel", "3", "not one of"),
+                           ("Boundary", "2", "not supported"), ("MinFluidStop", "1.5", "between 0 and 1"),
+                           ("ViscousAveraging", "median", "not one of"), ("VerletSteps", "1.5", "not int")]:
+        with pytest.raises(CaseError, match=text):
+            P.convert(key, raw, where="--set")
+
+
+def test_eta_never_negative():
+    assert Progress.eta(10.0, 1.0001, 0.0, 1.0) == 0.0          # the last step overshoots TimeMax
+    assert _hms(-2.0) == "00:00:00" and _hms(math.inf) == "--:--:--"
