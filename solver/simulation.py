@@ -519,30 +519,48 @@ class Simulation:
                        f"{idx.size} particle(s) affected; {term} — {advice}")
 
     def _nonfinite_term(self, i: int) -> tuple[str, str]:
-        """Which term of the last evaluation went non-finite at particle ``i`` (sorted index), and what to try.
+        """Which term of the last evaluation went non-finite first, and what to try.
 
         A diagnosis after the failure, from what the last force pass left (η and p of the particles, the per-thread
-        sums of continuity, density diffusion, shifting and acceleration): nothing is added to the step loop."""
-        p = self.p
+        sums of continuity, density diffusion, shifting and acceleration): nothing is added to the step loop. An
+        overflow (±inf of η or p) is born in that term; a NaN of η or p means that the stage's state was already
+        NaN (a rate of the previous stage produced it); otherwise the first of the pass's sums that is non-finite,
+        at the particle ``i`` (sorted index) or, failing that, anywhere."""
+        p, m = self.p, self.p.m
+        real = p.img[:m] == 0
+
+        def first(mask) -> str:
+            k = np.nonzero(mask & real)[0]
+            return f"idp={int(p.idp[k[np.argmin(p.idp[k])]])}" if k.size else ""
+
         with np.errstate(all="ignore"):
-            ace = self.bace[:, i].sum(axis=0)
-            ar, dd = self.bar[:, i].sum(), self.bdd[:, i].sum()
-            sh = self.bsh[:, i].sum(axis=0) if self.bsh.shape[1] > i else np.zeros(4)
-        if not np.isfinite(p.eta[i]):
-            return "the term that went non-finite: rheology (the apparent viscosity of the law)", \
-                "check the law's parameters and ViscoCap"
-        if not np.isfinite(p.press[i]):
-            return "the term that went non-finite: pressure (the equation of state)", \
-                "try a smaller CFL or DtFixed, or a larger sound speed"
-        bad = [name for name, v in (("continuity (density rate)", ar), ("density diffusion", dd),
-                                     ("shifting", sh), ("momentum (pressure gradient + viscous force)", ace))
-               if not np.all(np.isfinite(v))]
+            eta, press = p.eta[:m], p.press[:m]
+            if np.isinf(eta).any():
+                return f"the term that went non-finite: rheology (the apparent viscosity of the law overflowed at " \
+                    f"{first(np.isinf(eta))})", "check the law's parameters and ViscoCap"
+            if np.isinf(press).any():
+                return f"the term that went non-finite: pressure (the equation of state overflowed at " \
+                    f"{first(np.isinf(press))})", "try a smaller CFL or DtFixed, or a larger sound speed"
+            if np.isnan(press).any() or np.isnan(eta).any():
+                return "the term that went non-finite: the state was already NaN when the last force pass " \
+                    f"evaluated the pressure / viscosity (at {first(np.isnan(press) | np.isnan(eta))}), so a rate of " \
+                    "the previous stage (continuity, density diffusion or momentum) produced it", \
+                    "try a smaller CFL or DtFixed"
+            sums = (("continuity (density rate)", self.bar[:, :m].sum(axis=0)),
+                    ("density diffusion", self.bdd[:, :m].sum(axis=0)),
+                    ("shifting", self.bsh[:, :m].sum(axis=0).sum(axis=-1) if self.bsh.shape[1] >= m else None),
+                    ("momentum (pressure gradient + viscous force)", self.bace[:, :m].sum(axis=0).sum(axis=-1)))
+        bad = [(name, ~np.isfinite(v)) for name, v in sums if v is not None and not np.all(np.isfinite(v[real]))]
         if bad:
+            at_i = [name for name, mask in bad if mask[i]]
+            names = at_i or [bad[0][0]]
+            where = f"idp={int(p.idp[i])}" if at_i else first(bad[0][1])
             advice = {"density diffusion": "lower DensityDTvalue", "shifting": "lower |ShiftCoef|"}.get(
-                bad[0], "try a smaller CFL or DtFixed (the 32-bit force sums overflow above 3.4e38)")
-            return "term(s) that went non-finite: " + ", ".join(bad), advice
-        return (f"the terms were finite (|a|={float(np.linalg.norm(ace)):.3g} m/s^2, drho/dt={float(ar + dd):.3g} "
-                "kg/m^3/s): the update overflowed", "try a smaller CFL or DtFixed")
+                names[0], "try a smaller CFL or DtFixed (the 32-bit force sums overflow above 3.4e38)")
+            return f"term(s) that went non-finite: {', '.join(names)} (at {where})", advice
+        ace = self.bace[:, i].sum(axis=0)
+        return (f"the terms were finite (|a|={float(np.linalg.norm(ace)):.3g} m/s^2 at the particle): the update "
+                "overflowed", "try a smaller CFL or DtFixed")
 
     # -- output ----------------------------------------------------------------------------------------------------
     def snapshot_arrays(self, with_shear: bool = True) -> dict[str, np.ndarray]:

@@ -144,7 +144,7 @@ def make_channel_run(path: str | Path, nparts: int = 5, dim: int = 2, dp: float 
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     timeout = case_kw.pop("timeout", 0.25)
-    case, base = channel_case(dim=dim, dp=dp, H=H, timeout=timeout, timemax=timeout * (nparts - 1),
+    case, base = channel_case(dim=dim, dp=dp, H=H, timeout=timeout, timemax=timeout * max(nparts - 1, 1),
                               **case_kw)
     case.write(path / "Run.xml")
     ph = case.phases

@@ -4,7 +4,7 @@ The commands of one file run in order in a scratch directory (``cases`` linked t
 without changing what they say: gencase gets ``--dp`` at 2x the case's own dp, nnsolve ``--nsteps 10 --threads 1
 --quiet`` (the options as written still parse, the case still resolves, the outputs are still made). A line with a
 placeholder (DIROUT, OUT/CASE, [...]) or an example of an error message is not a command and is skipped. The slow
-files (3D cases, many runs) are marked ``slow``."""
+files (every docs/*.md: more cases, 3D ones) are marked ``slow`` (`pytest -m slow tests/test_docs_commands.py`)."""
 
 import re
 import shlex
@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 PROGRAMS = ("gencase", "nnsolve", "nnpost")
 DOCS = ["README.md"] + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))
-FAST = {"README.md", "docs/solver.md", "docs/cases.md"}
+FAST = {"README.md"}
 
 
 def commands(doc: str) -> list[str]:

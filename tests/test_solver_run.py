@@ -150,21 +150,26 @@ def test_nan_stops_with_diagnosis(tmp_path):
     import solver.simulation as simulation
     advance = simulation.Simulation.advance
 
-    def poisoned(self):                      # a NaN velocity enters the state before the next step
-        i = int(np.nonzero((self.p.idp[: self.p.m] == idp) & (self.p.img[: self.p.m] == 0))[0][0])
-        self.p.vel[i] = (np.nan, 0.0, 0.0)
-        return advance(self)
+    def poison(field, value):                # a bad value enters the state before the next step
+        def poisoned(self):
+            i = int(np.nonzero((self.p.idp[: self.p.m] == idp) & (self.p.img[: self.p.m] == 0))[0][0])
+            getattr(self.p, field)[i] = value
+            return advance(self)
+        simulation.Simulation.advance = poisoned
+        try:
+            with pytest.raises(RunError) as exc:
+                run(RunRequest(None, str(tmp_path / "nan"), quiet=True, resume=True))
+        finally:
+            simulation.Simulation.advance = advance
+        return str(exc.value)
 
-    simulation.Simulation.advance = poisoned
-    try:
-        with pytest.raises(RunError) as exc:
-            run(RunRequest(None, str(tmp_path / "nan"), quiet=True, resume=True))
-    finally:
-        simulation.Simulation.advance = advance
-    msg = str(exc.value)
+    # a NaN velocity: the continuity rate of the first stage is NaN, the second stage then sees a NaN density
+    msg = poison("vel", (np.nan, 0.0, 0.0))
     assert "non-finite" in msg and "idp=" in msg and f"step {s.meta['step'] + 1}" in msg and "\n" not in msg
-    # the term is named: the NaN velocity enters continuity and the momentum equation of the pass
-    assert "term(s) that went non-finite: continuity" in msg and "momentum" in msg, msg
+    assert "continuity" in msg and "the state was already NaN" in msg, msg
+    # a finite density far out of range: the equation of state overflows, and the diagnosis names it
+    msg = poison("rho", 1e60)
+    assert f"the term that went non-finite: pressure (the equation of state overflowed at idp={idp})" in msg, msg
     for p in list_parts(tmp_path / "nan" / "data"):
         read_snapshot(p)
     assert "stopped: non-finite" in (tmp_path / "nan" / "Run.log").read_text()
