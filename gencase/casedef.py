@@ -151,9 +151,9 @@ def read_parameters(rd: _Reader, execution) -> tuple[dict, object]:
         val = P.convert(key, raw, rd.src, el.sourceline)   # type, finiteness, range, choices: the one table
         spec = P.PARAMETERS[key]
         if spec.status == "ignored":
-            rd.warn(el, f"parameter '{key}' is ignored by nnsph ({spec.doc})")
+            rd.warn(el, f"parameter '{key}' is ignored by nnsph ({spec.text})")
         elif spec.status == "deprecated":
-            rd.warn(el, f"parameter '{key}' is deprecated ({spec.doc})")
+            rd.warn(el, f"parameter '{key}' is deprecated ({spec.text})")
         params[key] = val
         lines[key] = el
     for key in ("TimeMax", "TimeOut"):

@@ -66,6 +66,11 @@ class Param:
             return f"value '{val}' is not one of {self.allowed()}"
         return None
 
+    @property
+    def text(self) -> str:
+        """The description with the allowed values (for messages and the log)."""
+        return f"{self.doc}: {self.allowed()}" if self.choices or self.range else self.doc
+
     def allowed(self) -> str:
         return ", ".join(f"{k} ({n})" for k, n in self.choices.items()) if self.choices else RANGE_TEXT.get(
             self.range, "a finite number")
@@ -90,34 +95,34 @@ _P = Param
 PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("SavePosDouble", int, 0, "save positions in double precision (nnsph always does)", "ignored", choices=_OFF_ON),
     _P("PosDouble", int, 0, "deprecated name of SavePosDouble", "deprecated", choices=_OFF_ON),
-    _P("Boundary", int, 1, "boundary method 1:DBC, 2:mDBC", choices={1: "DBC"},
+    _P("Boundary", int, 1, "boundary method", choices={1: "DBC"},
        unsupported={2: "mDBC: not implemented in nnsolve"}),
-    _P("SlipMode", int, 1, "mDBC slip mode 1:vel=0, 2:no-slip, 3:free-slip (nnsolve has no mDBC)", "ignored",
+    _P("SlipMode", int, 1, "mDBC slip mode (nnsolve has no mDBC)", "ignored",
        choices={1: "vel=0", 2: "no-slip", 3: "free-slip"}),
     _P("NoPenetration", int, 0, "mDBC no-penetration (v5.4)", "ignored", choices=_OFF_ON),
     _P("MDBCCorrector", int, 0, "mDBC in the Symplectic corrector (nnsolve has no mDBC)", "ignored", choices=_OFF_ON),
     _P("MDBCFastSingle", int, 1, "mDBC single-precision fast path", "ignored", choices=_OFF_ON),
-    _P("StepAlgorithm", int, 1, "time integrator 1:Verlet, 2:Symplectic", choices={1: "Verlet", 2: "Symplectic"}),
+    _P("StepAlgorithm", int, 1, "time integrator", choices={1: "Verlet", 2: "Symplectic"}),
     _P("VerletSteps", int, 40, "Verlet: an Euler step every N steps", range=">=1"),
-    _P("Kernel", int, 2, "kernel 1:cubic spline, 2:Wendland C2", choices={1: "cubic spline", 2: "Wendland C2"}),
-    _P("ViscoTreatment", int, 1, "viscous operator 1:artificial, 2:laminar (Morris), 3:SPH stress divergence",
+    _P("Kernel", int, 2, "kernel", choices={1: "cubic spline", 2: "Wendland C2"}),
+    _P("ViscoTreatment", int, 1, "viscous operator",
        choices=VISCO_TREATMENTS),
     _P("Visco", float, None, "artificial viscosity alpha (ViscoTreatment 1) or kinematic viscosity [m^2/s] of a "
                              "single-phase laminar run", range=">=0"),
     _P("ViscoBoundFactor", float, 1.0, "multiplier of Visco for fluid-boundary pairs", range=">=0"),
     _P("ViscoTime", str, None, "file with visco(t) (single-phase DualSPHysics)", "ignored"),
-    _P("DensityDT", int, 0, "density diffusion 0:none, 1:Molteni-Colagrossi, 2:Fourtakas inner, 3:Fourtakas full",
+    _P("DensityDT", int, 0, "density diffusion",
        choices=DENSITY_DT, words={"none": 0}),
     _P("DensityDTvalue", float, 0.1, "density diffusion coefficient delta", range=">=0"),
     _P("DeltaSPH", float, 0.0, "deprecated: value > 0 means DensityDT=1 with that delta", "deprecated", range=">=0"),
-    _P("Shifting", int, 0, "shifting 0:none, 1:ignore boundaries, 2:ignore fixed, 3:full", choices=SHIFTING,
+    _P("Shifting", int, 0, "shifting", choices=SHIFTING,
        words={"none": 0, "nobound": 1, "nofixed": 2, "full": 3}),
     _P("ShiftCoef", float, -2.0, "shifting coefficient (0 disables)"),
     _P("ShiftTFS", float, 0.0, "free-surface threshold of shifting (1.5 in 2D, 2.75 in 3D; 0 disables)", range=">=0"),
     _P("ShiftAdvCoef", float, -0.01, "advanced shifting (v5.4)", "ignored"),
     _P("ShiftAdvALE", int, 0, "advanced shifting ALE (v5.4)", "ignored", choices=_OFF_ON),
     _P("ShiftAdvNCPress", int, 0, "advanced shifting non-conservative pressure (v5.4)", "ignored", choices=_OFF_ON),
-    _P("RigidAlgorithm", int, 1, "floating bodies 0:collision-free, 1:SPH, 2:DEM, 3:Chrono", "ignored",
+    _P("RigidAlgorithm", int, 1, "floating bodies (nnsolve has none)", "ignored",
        choices={0: "collision-free", 1: "SPH", 2: "DEM", 3: "Chrono"}),
     _P("FtPause", float, 0.0, "time to freeze floating bodies at the start [s] (nnsolve has no floating bodies)",
        "ignored", range=">=0"),
@@ -127,7 +132,7 @@ PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("DtMin", float, 0.0, "minimum time step [s] (0: CoefDtMin*h/Cs0)", range=">=0"),
     _P("DtFixed", float, 0.0, "fixed time step [s] (0: variable)", range=">=0"),
     _P("DtFixedFile", str, "NONE", "file of time [s] / dt [ms] pairs, linearly interpolated (NONE: off)"),
-    _P("DtAllParticles", int, 0, "1: the velocity limit of dt uses all particles, not only fluid/floating",
+    _P("DtAllParticles", int, 0, "the particles whose velocity limits dt",
        choices={0: "fluid only", 1: "all particles"}),
     _P("TimeMax", float, None, "simulated time [s]", range=">0"),
     _P("TimeOut", float, None, "output period [s]", range=">0"),
@@ -155,18 +160,18 @@ PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("DomainFixed", str, None, "deprecated: fixed domain xmin:ymin:zmin:xmax:ymax:zmax", "deprecated"),
     *[_P(f"DomainFixed{a}{b}", float, None, f"deprecated: fixed domain {a}{b}", "deprecated")
       for a in "XYZ" for b in ("min", "max")],
-    _P("RheologyTreatment", int, 1, "1: single-phase Newtonian, 2: non-Newtonian multiphase (<nnphases>)",
+    _P("RheologyTreatment", int, 1, "rheology: single-phase Newtonian or non-Newtonian multiphase",
        choices={1: "single-phase", 2: "multiphase <nnphases>"}),
-    _P("VelocityGradientType", int, 1, "velocity gradient 1:FDA (per pair), 2:SPH (per particle)",
+    _P("VelocityGradientType", int, 1, "velocity gradient of the non-Newtonian law",
        choices={1: "FDA (per pair)", 2: "SPH (per particle)"}),
     _P("RelaxationDt", float, 0.2, "viscous time-step factor: dt_visc = h^2/(eta_max*RelaxationDt)", range=">0"),
     # nnsph additions
-    _P("ViscousIntegration", str, "explicit", "viscous step: explicit | implicit (semi-implicit CG)", "nnsph",
+    _P("ViscousIntegration", str, "explicit", "viscous step", "nnsph",
        choices={"explicit": "explicit", "implicit": "semi-implicit (backward Euler, CG)"}),
     _P("ViscousTol", float, 1e-4, "implicit viscous step: CG stops at |r| <= tol*|r0| (relative to the step's viscous increment)", "nnsph", range=">0"),
     _P("ViscousMaxIter", int, 1000, "implicit viscous step: at most this many CG iterations per solve", "nnsph", range=">=1"),
     _P("ViscousPicard", int, 1, "implicit viscous step: solves per step, eta re-evaluated from the new velocity before each further one", "nnsph", range=">=1"),
-    _P("ViscousAveraging", str, "harmonic", "pair viscosity of the laminar and stress operators: harmonic | arithmetic | geometric mean of the dynamic viscosities mu = rho*eta (GPUSPH's viscous averaging)", "nnsph",
+    _P("ViscousAveraging", str, "harmonic", "pair viscosity of the laminar and stress operators: the mean of the dynamic viscosities mu = rho*eta (GPUSPH's viscous averaging)", "nnsph",
        choices={"harmonic": "harmonic mean of mu", "arithmetic": "arithmetic mean of mu", "geometric": "geometric mean of mu"}),
     _P("ViscoCap", float, 0.0, "cap of the apparent kinematic viscosity [m^2/s] (0: default of nnsph.rheology.default_eta_cap: K + m*tau_y for n <= 1, none for n > 1 or bi-viscosity)", "nnsph", range=">=0"),
 ]}

@@ -155,9 +155,9 @@ def resolve_options(case: Case) -> Options:
         if val == PARAMETERS[key].default:
             continue
         if st == "ignored":
-            warnings.append(f"parameter {key}={val} has no effect in nnsolve ({PARAMETERS[key].doc})")
+            warnings.append(f"parameter {key}={val} has no effect in nnsolve ({PARAMETERS[key].text})")
         elif st == "deprecated" and key != "DeltaSPH":
-            warnings.append(f"parameter {key} is deprecated and ignored by nnsolve ({PARAMETERS[key].doc})")
+            warnings.append(f"parameter {key} is deprecated and ignored by nnsolve ({PARAMETERS[key].text})")
 
     kernel = p("Kernel")
     step = p("StepAlgorithm")
