@@ -2,7 +2,8 @@
 
 The commands of one file run in order in a scratch directory (``cases`` linked to the repository's), made small
 without changing what they say: gencase gets ``--dp`` at 2x the case's own dp, nnsolve ``--nsteps 10 --threads 1
---quiet`` (the options as written still parse, the case still resolves, the outputs are still made). A line with a
+--quiet`` (the options as written still parse, the case still resolves, the outputs are still made), and an nnpost
+``--part N`` beyond the shortened run's parts reads its last Part. A line with a
 placeholder (DIROUT, OUT/CASE, [...]) or an example of an error message is not a command and is skipped. The slow
 files (every docs/*.md: more cases, 3D ones) are marked ``slow`` (`pytest -m slow tests/test_docs_commands.py`)."""
 
@@ -66,6 +67,10 @@ def test_doc_commands_run_as_written(doc, tmp_path):
             continue
         if args[0] == "nnsolve" and "--resume" not in args and not (tmp_path / (args[1] + ".xml")).exists():
             continue
+        if args[0] == "nnpost" and "--part" in args:
+            k = args.index("--part") + 1
+            last = max(int(p.stem[5:]) for p in (tmp_path / out_dirs[0] / "data").glob("Part_*.npz"))
+            args[k] = str(min(int(args[k]), last))
         r = subprocess.run([str(BIN / args[0])] + _small(args)[1:], cwd=tmp_path, capture_output=True, text=True,
                            timeout=600)
         assert r.returncode == 0, f"{doc}: `{line}` exit {r.returncode}: {r.stderr.strip()[-800:]}"
