@@ -34,9 +34,11 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None):
             os.fsync(fh.fileno())
         os.replace(tmp, path)
         _fsync_dir(path.parent)       # the rename itself survives a power loss
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename is None:
+            exc.filename = str(path)      # a library's write error (np.savez: ENOSPC) names the file it was making
         raise
 
 

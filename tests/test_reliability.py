@@ -294,3 +294,23 @@ def test_table_checks():
 def test_eta_never_negative():
     assert Progress.eta(10.0, 1.0001, 0.0, 1.0) == 0.0          # the last step overshoots TimeMax
     assert _hms(-2.0) == "00:00:00" and _hms(math.inf) == "--:--:--"
+
+
+def test_disk_full_on_a_real_small_tmpfs(tmp_path):
+    """The issue's reproduction on a 1 MiB tmpfs (where mount is permitted): ENOSPC names the file, exit 2, the
+    Parts before it intact and in Run.csv, no temporary file left."""
+    import subprocess
+    full = tmp_path / "full"
+    full.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(full)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here (the fault-injection test above covers the same path)")
+    try:
+        base = _tank(tmp_path, TimeMax=2.0, TimeOut=0.002)
+        r = CliRunner().invoke(nnsolve_main, [str(base), str(full / "run"), "--quiet", "--threads", "1"])
+        _one_line_error(r, "no space left on the device (disk full) [Errno 28]", ".npz")
+        parts = _all_readable(full / "run")
+        # the disk may fill on the Part or on the Run.csv after it (then --resume recovers the row from the Part)
+        assert len(parts) > 2 and _csv_parts(full / "run") in (parts, parts[:-1])
+    finally:
+        subprocess.run(["umount", str(full)], capture_output=True)
