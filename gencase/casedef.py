@@ -41,6 +41,7 @@ from .geometry import FILL_KINDS, SHAPE_MODES, Drawing, GeometryError
 from .schema import PHASE_ALIASES, validate
 from .shapes import Box
 from .xmlread import read_case_xml
+from .xmlvars import expand_lists, resolve_variables
 
 _REQUIRED = object()
 
@@ -162,7 +163,7 @@ def read_parameters(rd: _Reader, execution) -> tuple[dict, object]:
         choices = PARAMETER_CHOICES.get(key)
         if choices and val not in choices:
             raise rd.error(el, f"parameter '{key}': value '{raw}' is not one of {', '.join(map(str, choices))}")
-        if key in POSITIVE_PARAMETERS and not val > 0:
+        if key in POSITIVE_PARAMETERS and not val > 0 and not (key == "VerletSteps" and val == 0):  # 0: no Euler
             raise rd.error(el, f"parameter '{key}': value '{raw}' must be > 0")
         if spec.status == "ignored":
             rd.warn(el, f"parameter '{key}' is ignored by nnsph ({spec.doc})")
@@ -257,6 +258,7 @@ class _Geometry:
         self.boundcount = boundcount
         self.cd = cd
         self.dp_override = dp_override
+        self.dp_factor = 1.0
         self.name = name
         self.shapes_dir = shapes_dir
         self.shapes: list[Path] = []
@@ -265,7 +267,7 @@ class _Geometry:
 
     def definition(self, el):
         rd = self.rd
-        dp = self.dp_override if self.dp_override is not None else rd.num(el, "dp")
+        dp = self.dp_override if self.dp_override is not None else rd.num(el, "dp") * self.dp_factor
         if not dp > 0:
             raise rd.error(el, f"dp must be > 0 (dp={dp:g})")
         pmin = rd.vec(el.find("pointmin"))
@@ -277,6 +279,12 @@ class _Geometry:
             if hi == lo and a != "y":
                 raise rd.error(pmax_el, f"pointmax.{a} equals pointmin.{a}: only y may be flat (a 2D case)")
         self.dim = 2 if pmin[1] == pmax[1] else 3
+        ref_el = el.find("pointref")
+        if ref_el is not None:
+            # <pointref>: the lattice passes through this point; its first node is the first one >= pointmin
+            ref = rd.vec(ref_el)
+            pmin = tuple(lo if (a == 1 and self.dim == 2) else
+                         r + math.ceil((lo - r) / dp - 1e-6) * dp for a, (lo, r) in enumerate(zip(pmin, ref)))
         self.dp, self.pmin, self.pmax = dp, pmin, pmax
         nodes = 1
         for lo, hi in zip(pmin, pmax):
@@ -365,10 +373,130 @@ class _Geometry:
         self.drawing.set_drawmode(self.rd.choice(el, raw, ("full", "face", "solid"), "drawing mode"))
 
     def cmd_setshapemode(self, el):
-        self.shapemode = self.rd.tokens(el, SHAPE_MODES, "shape mode")
+        # 'real' is GenCase's older name of 'actual'
+        toks = self.rd.tokens(el, SHAPE_MODES + ("real",), "shape mode")
+        self.shapemode = ["actual" if t == "real" else t for t in toks]
+
+    def cmd_setmknextfluid(self, el):
+        if self.rd.flag(el, "next", False):
+            self._next("fluid", el)
+
+    def cmd_setmknextbound(self, el):
+        if self.rd.flag(el, "next", False):
+            self._next("bound", el)
+
+    def _next(self, kind, el):
+        """``setmknext* next=true``: the next mk of that kind (mk + 1) becomes the current one."""
+        d = self.drawing
+        if d._kind != kind:
+            raise self.rd.error(el, f"setmknext{kind}: the current mk is not a {kind} mk")
+        fake = etree.Element("setmk" + kind, mk=str(d._mk + 1))
+        fake.sourceline = el.sourceline
+        getattr(self, "cmd_setmk" + kind)(fake)
+
+    def cmd_setactive(self, el):
+        d = self.drawing
+        d.draw_points = self.rd.flag(el, "drawpoints", d.draw_points)
+        d.draw_shapes = self.rd.flag(el, "drawshapes", d.draw_shapes)
+        self.rd.flag(el, "vtkout", True)
+
+    def cmd_setnormalinvert(self, el):
+        """Orientation of the normals of later shapes (mDBC normals from the geometry): carried, no particle."""
+        self.rd.flag(el, "invert", False)
+
+    def cmd_setboxlimitmode(self, el):
+        """``setboxlimitmode inner|full``: nnsph's box and fillbox rules are its lattice rules (docs); 'full' is
+        what they do; 'inner' is refused."""
+        mode = self.rd.choice(el, el.get("mode"), ("full", "inner"), "box limit mode")
+        if mode == "inner":
+            raise self.rd.error(el, "setboxlimitmode 'inner' is not implemented by nnsph")
+
+    def cmd_setdpctes(self, el):         # constants of GenCase's free drawing mode (not used on the lattice)
+        for name in el.attrib:
+            if name.startswith("cte"):
+                self.rd.num(el, name, minimum=0.0)
+
+    def cmd_dpctessave(self, el):
+        return None
+
+    cmd_dpctesload = cmd_dpctesreset = cmd_dpctessave
+
+    def cmd_resetdraw(self, el):
+        self.drawing.reset_draw()
+
+    def cmd_drawpoint(self, el):
+        return self.drawing.draw_point(self.rd.vec(el))
+
+    def cmd_drawpoints(self, el):
+        total = 0
+        for p in _elements(el, "point"):
+            total += self.drawing.draw_point(self.rd.vec(p)).nodes
+        return None if total else self.drawing.draw_point(self.rd.vec(_elements(el, "point")[0]))
+
+    def cmd_drawline(self, el):
+        pts = [self.rd.vec(p) for p in _elements(el, "point")]
+        if len(pts) < 2:
+            raise self.rd.error(el, "<drawline> needs at least 2 <point> elements")
+        return self.drawing.draw_line(pts)
+
+    cmd_drawlines = cmd_drawline
+
+    def cmd_drawtriangle(self, el):
+        return self.drawing.draw_triangles([self._points(el, 3)])
+
+    def cmd_drawquadri(self, el):
+        a, b, c, d = self._points(el, 4)
+        return self.drawing.draw_triangles([[a, b, c], [a, c, d]])
+
+    def cmd_drawextrude(self, el):
+        pts = [self.rd.vec(p) for p in _elements(el, "point")]
+        return self.drawing.draw_extrude(pts, self.rd.vec(el.find("extrude")),
+                                         closed=self.rd.flag(el, "closed", False), layers=self._layers(el))
+
+    def cmd_redraw(self, el):
+        kind = mk = None
+        if el.get("mkfluid") is not None and el.get("mkbound") is not None:
+            raise self.rd.error(el, "give mkfluid or mkbound, not both")
+        for k in ("fluid", "bound"):
+            if el.get("mk" + k) is not None:
+                kind, mk = k, self.rd.num(el, "mk" + k, kind=int, minimum=0)
+        return self.drawing.redraw(kind, mk)
+
+    def cmd_redrawnear(self, el):
+        rd = self.rd
+        types = ("void", "fluid", "bound")
+        target = rd.choice(el, el.get("targettp"), types, "targettp")
+        border = rd.choice(el, el.get("bordertp"), types, "bordertp")
+        tmk = rd.num(el, "targetmk", default=None, kind=int, minimum=0)
+        bmk = rd.num(el, "bordermk", default=None, kind=int, minimum=0)
+        times = rd.num(el, "times", default=1, kind=int, minimum=1)
+        df = el.find("dirfilter")
+        return self.drawing.redraw_near(target, border, tmk, bmk, times,
+                                        None if df is None else (df.text or "").strip())
+
+    def cmd_fillvoidpoint(self, el):
+        return self.drawing.fill_void_point(self.rd.vec(el))
+
+    def cmd_drawfilevtk(self, el):
+        return self.cmd_drawfilestl(el)
 
     def cmd_drawbox(self, el):
         bf = el.find("boxfill")
+        text = (bf.text or "").strip()
+        if "^" in text:
+            # GenCase's exclusion: "all^top" = every face but the top ("a | b ^ c": a and b, less c)
+            head, *minus = [t.strip() for t in text.split("^")]
+            allowed = ("all",) + Box.PARTS
+            keep = set()
+            for t in head.split("|"):
+                t = self.rd.choice(bf, t, allowed, "boxfill")
+                keep |= set(Box.PARTS) if t == "all" else {t}
+            for t in minus:
+                keep -= {self.rd.choice(bf, t, Box.PARTS, "boxfill")}
+            if not keep:
+                raise self.rd.error(bf, f"boxfill '{text}' leaves no face")
+            point = self._point(el)
+            return self.drawing.draw_box(point, self._size(el, point), boxfill=keep, layers=self._layers(el))
         toks = self.rd.tokens(bf, ("solid", "all") + Box.PARTS, "boxfill")
         if "solid" in toks:
             if len(toks) > 1:
@@ -386,24 +514,37 @@ class _Geometry:
         return self.drawing.draw_cylinder(p1, p2, self._radius(el), layers=self._layers(el), mask=self._mask(el))
 
     def cmd_drawsphere(self, el):
+        if el.get("mask") is not None:
+            self.rd.warn(el, "attribute mask is ignored: a sphere has one surface (GenCase's sphere mask codes "
+                             "are not documented); the whole ball is drawn")
         return self.drawing.draw_sphere(self._point(el), self._radius(el), layers=self._layers(el))
 
     def cmd_drawprism(self, el):
-        return self.drawing.draw_prism(self._points(el, 6), mask=self._mask(el))
+        pts = [self.rd.vec(p) for p in _elements(el, "point")]
+        if len(pts) < 6 or len(pts) % 2:
+            raise self.rd.error(el, f"<drawprism> needs an even number (>= 6) of <point> elements: the base "
+                                    f"polygon, then the top polygon; found {len(pts)}")
+        return self.drawing.draw_prism(pts, mask=el.get("mask"))
 
     def cmd_drawfilestl(self, el):
         rd = self.rd
         path = (self.casedir / el.get("file")).resolve()
         if not path.is_file():
             raise rd.error(el, f"no such mesh file '{el.get('file')}' (looked for {path})")
-        mv, rot, sc = el.find("drawmove"), el.find("drawrotate"), el.find("drawscale")
-        move = rd.vec(mv) if mv is not None else (0.0, 0.0, 0.0)
-        rotate = rd.vec(rot, ("angx", "angy", "angz")) if rot is not None else (0.0, 0.0, 0.0)
-        scale = rd.vec(sc) if sc is not None else (1.0, 1.0, 1.0)
-        if any(s == 0 for s in scale):
-            raise rd.error(sc, "a <drawscale> component is 0")
-        return self.drawing.draw_mesh(str(path), move=move, rotate=rotate, scale=scale,
-                                      autofill=rd.flag(el, "autofill", False))
+        transforms = []
+        for sub in _elements(el):                 # in the order of the child elements (the first acts first)
+            if sub.tag == "drawmove":
+                transforms.append(("move", rd.vec(sub)))
+            elif sub.tag == "drawrotate":
+                transforms.append(("rotate", rd.vec(sub, ("angx", "angy", "angz"))))
+            elif sub.tag == "drawscale":
+                sc = rd.vec(sub)
+                if any(v == 0 for v in sc):
+                    raise rd.error(sub, "a <drawscale> component is 0")
+                transforms.append(("scale", sc))
+        if rd.flag(el, "advanced", False) or el.find("depth") is not None or rd.flag(el, "reverse", False):
+            raise rd.error(el, "advanced mesh filling (advanced=, reverse=, <depth>) is not implemented by nnsph")
+        return self.drawing.draw_mesh(str(path), transforms=transforms, autofill=rd.flag(el, "autofill", False))
 
     cmd_drawfileply = cmd_drawfilestl
 
@@ -413,9 +554,14 @@ class _Geometry:
     def cmd_fillbox(self, el):
         seed = self.rd.vec(el)
         point = self._point(el)
-        return self.drawing.fill_box(seed, self._modefill(el), point, self._size(el, point))
+        if el.get("mkfluid") is not None:
+            raise self.rd.error(el, "attribute 'mkfluid' on <fillbox> is not implemented by nnsph")
+        bmk = self.rd.num(el, "mkbound", default=None, kind=int, minimum=0)
+        return self.drawing.fill_box(seed, self._modefill(el), point, self._size(el, point), border_mk=bmk)
 
     def cmd_fillpoint(self, el):
+        if el.get("mkfluid") is not None or el.get("mkbound") is not None:
+            raise self.rd.error(el, "attributes mkfluid/mkbound on <fillpoint> are not implemented by nnsph")
         return self.drawing.fill_point(self.rd.vec(el), self._modefill(el))
 
     def cmd_move(self, el):
@@ -454,12 +600,28 @@ class _Geometry:
         label = (el.get("file") or "").strip()
         if re.search(r"[/\\]", label):
             raise self.rd.error(el, f"attribute file='{label}' must be a plain name (it is written in OUT)")
+        reset = self.rd.flag(el, "reset", False)
         if self.shapes_dir is None:
+            if reset:
+                self.drawing.reset_draw()
             return None
+        if reset:
+            try:
+                return self._shapeout(label)
+            finally:
+                self.drawing.reset_draw()
+        return self._shapeout(label)
+
+    def _shapeout(self, label):
         stem = f"{self.name}_{label}" if label else self.name
         written = self.drawing.write_shapes(str(self.shapes_dir / stem), mode=" | ".join(self.shapemode))
         self.shapes.extend(Path(p) for p in written or ())
         return None
+
+    def cmd_debugout(self, el):            # GenCase's diagnostics outputs: nothing to draw
+        return None
+
+    cmd_pointsmkout = cmd_cellsout = cmd_debugout
 
     def cmd_setfrdrawmode(self, el):      # accepted with a warning by the schema; nothing to draw
         return None
@@ -532,23 +694,45 @@ def read_floatings(rd: _Reader, fl_el) -> dict[int, object]:
     if fl_el is None:
         return out
     for el in _elements(fl_el, "floating"):
-        mk = rd.num(el, "mkbound", kind=int, minimum=0)
-        if mk in out:
-            raise rd.error(el, f"a second <floating> for mkbound {mk} (the first is on line {out[mk].sourceline})")
+        mks = mk_list(rd, el, "mkbound")
+        for mk in mks:
+            if mk in out:
+                raise rd.error(el, f"a second <floating> for mkbound {mk} (the first is on line "
+                                   f"{out[mk].sourceline})")
         rho = rd.num(el, "rhopbody", default=None, minimum=0.0)
+        rel = rd.num(el, "relativeweight", default=None, minimum=0.0, strict_min=True)
         mb = el.find("massbody")
         if mb is not None:
             rd.num(mb, minimum=0.0, strict_min=True)
-        elif not rho:
-            raise rd.error(el, "a floating body needs rhopbody > 0 or <massbody>")
+        elif not rho and rel is None:
+            raise rd.error(el, "a floating body needs rhopbody > 0, relativeweight > 0 or <massbody>")
         for sub in _elements(el):
             if sub.tag == "masspart":
                 if sub.get("value").strip() != "distributed_bodymass":
                     rd.num(sub, minimum=0.0, strict_min=True)
-            elif sub.tag != "massbody":
+            elif sub.tag in ("linearvel", "angularvel", "linearforce", "angularforce"):
+                for v in _elements(sub, "vel"):
+                    rd.vec(v, ("time", "x", "y", "z"))
+            elif sub.tag not in ("massbody", "inertiafull"):
                 rd.vec(sub)
-        out[mk] = el
+        for mk in mks:
+            out[mk] = el
     return out
+
+
+def mk_list(rd: _Reader, el, attr: str) -> list[int]:
+    """An mk attribute as DualSPHysics writes it: ``5``, a range ``51-68`` or a list ``0,2-4``."""
+    raw = el.get(attr)
+    if raw is None:
+        raise rd.error(el, f"missing required attribute '{attr}'")
+    out: list[int] = []
+    for part in raw.split(","):
+        m = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
+        if not m or (m.group(2) is not None and int(m.group(2)) < int(m.group(1))):
+            raise rd.error(el, f"attribute {attr}='{raw}' is not an mk, a range a-b or a list of them")
+        a = int(m.group(1))
+        out.extend(range(a, int(m.group(2) or a) + 1))
+    return list(dict.fromkeys(out))
 
 
 def _clean_copy(el, **attrs):
@@ -768,18 +952,26 @@ def resolve_domain(rd: _Reader, pos, h, dp, dim, posy, params, sd_el):
 
 # ========================================================================================================= generate
 def generate(path: str | Path, name: str | None = None, dp: float | None = None, shapes_dir: str | Path | None = None,
-             warn: Callable[[str], None] | None = None) -> Generated:
+             warn: Callable[[str], None] | None = None, dp_factor: float = 1.0) -> Generated:
     """Read, validate and generate a ``_Def.xml`` case (see the module docstring). Writes nothing except the
     ``<shapeout>`` previews into ``shapes_dir`` when one is given.
 
     ``name`` is the case name (default: the file name without ``_Def.xml``); ``dp`` overrides ``<definition dp>``
-    (GenCase ``-dp:``).
+    (GenCase ``-dp:``); ``dp_factor`` multiplies the dp of the file instead (coarse test runs of a corpus).
     """
     path = Path(path)
     src = str(path)
     rd = _Reader(src, warn or (lambda line: None))
     root = read_case_xml(path)
     validate(root, src, rd.warn)
+    expand_lists(root, src)
+
+    def dp_in_use(dp_file):
+        if dp is not None:
+            return dp
+        return None if dp_file is None else dp_file * float(dp_factor)
+
+    resolve_variables(root, src, dp_in_use)
     if name is None:
         name = re.sub(r"_Def$", "", path.stem)
     casedef, execution = root.find("casedef"), root.find("execution")
@@ -799,6 +991,7 @@ def generate(path: str | Path, name: str | None = None, dp: float | None = None,
     geo = _Geometry(rd, path.parent.resolve(), fluidcount, boundcount, cd, dp, name,
                     Path(shapes_dir) if shapes_dir is not None else None,
                     cd_el.find("lattice") if cd_el is not None else None)
+    geo.dp_factor = float(dp_factor)
     geo.definition(geo_el.find("definition"))
     dim = geo.dim
     for key in P.PERIODIC_KEYS:
@@ -810,8 +1003,11 @@ def generate(path: str | Path, name: str | None = None, dp: float | None = None,
     pos = np.asarray(pos, dtype=np.float64).reshape(-1, 3)
     is_fluid = np.asarray(is_fluid, dtype=bool)
     mkrel = np.asarray(mkrel, dtype=np.int64)
+    if len(pos) == 0:
+        raise rd.error(mainlist, "the case has no particles")
     if not is_fluid.any():
-        raise rd.error(mainlist, "the case has no fluid particles")
+        # legitimate in DualSPHysics: the fluid comes from an inlet or a later fill (inletoutlet examples)
+        rd.warn(mainlist, "the case starts without fluid particles (auto constants use a fluid height of 0)")
 
     # 3. motion, floatings -> block kinds and order
     motion = read_motion(rd, casedef.find("motion"))
@@ -835,9 +1031,9 @@ def generate(path: str | Path, name: str | None = None, dp: float | None = None,
     # 4. constants (hswl auto needs the fluid)
     zf = pos[is_fluid, 2]
     cd_holder = cd_el if cd_el is not None else casedef
+    zrange = (float(zf.min()), float(zf.max())) if len(zf) else (0.0, 0.0)
     try:
-        constants, cwarn = K.resolve(cd, dim, geo.dp, geo.pmin[1] if dim == 2 else 0.0,
-                                     (float(zf.min()), float(zf.max())))
+        constants, cwarn = K.resolve(cd, dim, geo.dp, geo.pmin[1] if dim == 2 else 0.0, zrange)
     except ValueError as exc:
         raise rd.error(cd_holder, str(exc)) from None
     for msg in cwarn:
@@ -860,8 +1056,8 @@ def generate(path: str | Path, name: str | None = None, dp: float | None = None,
         motion_xml = etree.tostring(mo).decode()
     if floatings:
         fo = etree.Element("floatings")
-        for mk in sorted(floatings):
-            fo.append(_clean_copy(floatings[mk]))
+        for el in dict.fromkeys(floatings[mk] for mk in sorted(floatings)):   # one element may hold an mk range
+            fo.append(_clean_copy(el))
         floatings_xml = etree.tostring(fo).decode()
     case = Case(name=name, constants=constants, blocks=blocks, phases=phases, parameters=params,
                 domain_min=dmin, domain_max=dmax, boundcount=boundcount, fluidcount=fluidcount,
@@ -963,7 +1159,7 @@ def initial_state(rd: _Reader, initials_el, execution, params, constants, phases
         sel = is_fluid & (phase == i)
         rho_ref[sel], b_ref[sel], g_ref[sel] = ph.rhop, ph.b, ph.gamma
     rho = rho_ref.copy()
-    if constants.rhopgradient in (2, 3):
+    if constants.rhopgradient in (2, 3) and is_fluid.any():
         zf = pos[is_fluid, 2]
         surface = float(zf.max()) if constants.rhopgradient == 3 else None
         pf = K.hydrostatic_pressure(pos[is_fluid], rho_ref[is_fluid], dp, constants.gravity[2], surface)
@@ -973,7 +1169,7 @@ def initial_state(rd: _Reader, initials_el, execution, params, constants, phases
     apply_initials(rd, initials_el, pos, vel, np.where(is_fluid, mkrel, -1), constants.dim)
     lo, hi = P.value(params, "RhopOutMin"), P.value(params, "RhopOutMax")
     rf = rho[is_fluid]
-    if rf.min() < lo or rf.max() > hi:
+    if len(rf) and (rf.min() < lo or rf.max() > hi):
         rd.warn(execution.find("parameters"), f"initial fluid densities {rf.min():.6g}..{rf.max():.6g} kg/m^3 "
                                               f"lie partly outside RhopOutMin..RhopOutMax = {lo:g}..{hi:g}")
     return vel, rho, press, phase

@@ -30,7 +30,7 @@ import numpy as np
 from nnsph.errors import closest
 
 from . import meshfill
-from .shapes import Box, Cylinder, GeometryError, Prism, Sphere
+from .shapes import Box, Cylinder, GeometryError, PolyPrism, Prism, Sphere
 
 __all__ = ["Drawing", "DrawResult", "GeometryError", "parse_layers", "rotation_matrix"]
 
@@ -84,6 +84,20 @@ def rotation_matrix(ang_deg: float, axis, point=(0.0, 0.0, 0.0)) -> np.ndarray:
     if np.any(p != 0):
         r = translation(p) @ r @ translation(-p)
     return r
+
+
+def euler_ccw(angles_deg) -> np.ndarray:
+    """``<drawrotate angx angy angz>``: counter-clockwise (right-hand) rotations about the fixed x, then y, then z
+    axes (JMatrix4's three-angle rotation), i.e. Rz·Ry·Rx."""
+    rx, ry, rz = (math.radians(float(a)) for a in _vec3(angles_deg, "drawrotate"))
+    out = np.eye(4)
+    for ang, axis in ((rx, 0), (ry, 1), (rz, 2)):
+        c, s = math.cos(ang), math.sin(ang)
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]
+        r = np.eye(4)
+        r[i, i], r[i, j], r[j, i], r[j, j] = c, -s, s, c
+        out = r @ out
+    return out
 
 
 def _vec3(v, what: str) -> np.ndarray:
@@ -224,6 +238,8 @@ class Drawing:
         self._matrix = np.eye(4)
         self._stack: list[np.ndarray] = []
         self._shapes: list[_Shape] = []
+        self.draw_points = True           # <setactive drawpoints>: draws write lattice nodes
+        self.draw_shapes = True           # <setactive drawshapes>: draws are recorded for <shapeout>
 
     # --------------------------------------------------------------------------------- drawing state
     def set_mkfluid(self, mk: int):
@@ -296,8 +312,8 @@ class Drawing:
                 raise GeometryError("boxfill 'solid' cannot be combined with faces")
             mode, allowed = self._mode, 0b111111
         else:
-            # a face list draws surfaces only: nothing in drawmode solid
-            mode = None if self._mode == "solid" else "face"
+            # a face list draws surfaces only, in every drawmode (GenCase draws it in drawmode solid too)
+            mode = "face"
             allowed = sum(1 << Box.PARTS.index(f) for f in fill)
         return self._draw_solid(box, parse_layers(layers), mode, allowed)
 
@@ -310,17 +326,220 @@ class Drawing:
         sph = Sphere(_vec3(center, "sphere centre"), _positive(radius, "radius"))
         return self._draw_solid(sph, parse_layers(layers), self._mode, 0b1)
 
-    def draw_prism(self, points, mask=0):
+    def draw_prism(self, points, mask=None):
+        """``<drawprism>``: 2·n points, the base polygon then the top polygon (see :class:`PolyPrism`); 6 points
+        that are not a translated triangle give the convex hull of the two triangles (:class:`Prism`).
+
+        ``mask`` lists the faces that are not drawn, by number as in GenCase's examples (``"1 | 2 | 6"``): 1 the
+        base polygon, 2 the top polygon, 2+i+1 the side from point i to point i+1 (the last side closes the
+        polygon); numbers beyond the prism's faces are ignored."""
         pts = np.asarray(points, dtype=np.float64)
-        if pts.shape != (6, 3) or not np.all(np.isfinite(pts)):
-            raise GeometryError(f"drawprism needs 6 points of 3 finite numbers, got shape {pts.shape}")
-        allowed = 0b11111 & ~_parse_mask(mask, 5, "drawprism")
-        return self._draw_solid(Prism(pts), [0.0], self._mode, allowed)
+        if pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
+            raise GeometryError(f"drawprism needs points of 3 finite numbers, got shape {pts.shape}")
+        try:
+            solid = PolyPrism(pts)
+        except GeometryError as exc:
+            if "moved by one vector" not in str(exc):
+                raise
+            solid = Prism(pts)              # the convex hull of the two polygons
+        nfaces = 2 + solid.n
+        hidden = 0
+        for fid in _parse_ids(mask, "drawprism"):
+            if 1 <= fid <= nfaces:
+                hidden |= 1 << min(fid - 1, 7)
+        allowed = 0xFF & ~hidden
+        return self._draw_solid(solid, [0.0], self._mode, allowed)
 
-    def draw_mesh(self, path, move=(0, 0, 0), rotate=(0, 0, 0), scale=(1, 1, 1), autofill=False):
-        """``drawfilestl`` / ``drawfileply``: the mesh scaled, then rotated about x, y, z (GenCase angles, in that
-        order), then moved, then put through the current matrix.
+    # ------------------------------------------------------------------------ points, lines, surfaces
+    def _world(self, pts) -> np.ndarray:
+        p = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+        return p @ self._matrix[:3, :3].T + self._matrix[:3, 3]
 
+    def _write_nodes(self, ijk: np.ndarray, world_lo, world_hi) -> DrawResult:
+        """Write the current mk on the lattice nodes ``ijk`` (rows i, j, k)."""
+        value = self._require_mk()
+        if self.dim == 2:
+            ijk = ijk.copy()
+            ijk[:, 1] = 0
+        lo = ijk.min(axis=0)
+        hi = ijk.max(axis=0)
+        sel = np.zeros(tuple(int(v) for v in (hi - lo + 1)[::-1]), dtype=bool)
+        rel = ijk - lo
+        sel[rel[:, 2], rel[:, 1], rel[:, 0]] = True
+        return self._write(lo, sel, value, world_lo, world_hi)
+
+    def _nearest(self, world: np.ndarray) -> np.ndarray:
+        return np.floor((world - self.origin) / self.dp + 0.5).astype(np.int64)
+
+    def draw_point(self, point):
+        """``<drawpoint>``: the lattice node nearest to the (transformed) point."""
+        w = self._world(point)
+        if self.dim == 2 and abs(w[0, 1] - self.origin[1]) > 0.5 * self.dp:
+            return DrawResult(0, True)
+        self._record(lambda grow, w=w: _marker(w[0], max(grow, 0.05 * self.dp)))
+        return self._write_nodes(self._nearest(w), w[0], w[0])
+
+    def draw_line(self, points):
+        """``<drawline>`` (a polyline through its points): the lattice nodes nearest to the points of each segment
+        sampled every dp/4, a line one node thick."""
+        w = self._world(points)
+        if len(w) < 2:
+            raise GeometryError("drawline needs at least 2 points")
+        samples = []
+        for a, b in zip(w[:-1], w[1:]):
+            n = max(int(math.ceil(np.linalg.norm(b - a) / (0.25 * self.dp))), 1)
+            samples.append(a + np.linspace(0.0, 1.0, n + 1)[:, None] * (b - a))
+        pts = np.concatenate(samples)
+        if self.dim == 2:
+            pts = pts[np.abs(pts[:, 1] - self.origin[1]) <= 0.5 * self.dp]
+            if len(pts) == 0:
+                return DrawResult(0, True)
+        ijk = np.unique(self._nearest(pts), axis=0)
+        self._record(lambda grow, w=w: _polyline_tube(w, max(grow, 0.05 * self.dp)))
+        return self._write_nodes(ijk, w.min(axis=0), w.max(axis=0))
+
+    def draw_triangles(self, tris):
+        """A surface of triangles (``drawtriangle``, ``drawquadri``, faces of ``drawextrude``): the nodes within
+        dp/2 of a triangle (in 2D: of its section with the plane), in every drawmode (a surface has no interior)."""
+        tris = np.asarray(tris, dtype=np.float64).reshape(-1, 3, 3)
+        verts = self._world(tris.reshape(-1, 3))
+        faces = np.arange(len(verts)).reshape(-1, 3)
+        return self._draw_surface(verts, faces)
+
+    def _draw_surface(self, verts, faces) -> DrawResult:
+        value = self._require_mk()
+        r = 0.5 * self.dp
+        lo, hi = self._block_for(verts.min(axis=0) - r, verts.max(axis=0) + r)
+        shape = tuple(max(int(v), 0) for v in (hi - lo + 1)[::-1])
+        sel = np.zeros(shape, dtype=bool)
+        if min(shape) > 0:
+            if self.dim == 2:
+                seg = meshfill.section_segments(verts, faces, self.origin[1])
+                sel = meshfill.surface_band_2d(seg, self.origin, self.dp, lo, hi, r + self.tol)
+            else:
+                sel = meshfill.surface_band(verts[faces], self.origin, self.dp, lo, hi, r + self.tol)
+        result = self._write(lo, sel, value, verts.min(axis=0), verts.max(axis=0))
+
+        def make(grow, verts=verts, faces=faces):
+            import trimesh
+            return trimesh.Trimesh(vertices=verts, faces=faces, process=False)
+
+        self._record(make)
+        return result
+
+    def draw_extrude(self, points, extrude, closed=False, layers=None):
+        """``<drawextrude>``: the polyline ``points`` swept along the vector ``extrude`` (a surface of quads;
+        ``closed`` adds the side from the last point back to the first). Each ``<layers vdp>`` value v draws the
+        surface again with the polyline offset by v·dp along n = (segment × extrude)/|…| (mitred at the vertices):
+        positive values go to the side of n, negative ones away from it."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        e = _vec3(extrude, "extrude")
+        if len(p) < 2:
+            raise GeometryError("drawextrude needs at least 2 points")
+        if not np.linalg.norm(e) > 0:
+            raise GeometryError("drawextrude: the extrusion vector is zero")
+        if closed:
+            p = np.vstack([p, p[:1]])
+        seg = p[1:] - p[:-1]
+        nrm = np.cross(seg, e)
+        lens = np.linalg.norm(nrm, axis=1)
+        if np.any(lens == 0):
+            keep = lens > 0
+            if not keep.any():
+                raise GeometryError("drawextrude: every side is parallel to the extrusion vector")
+        nrm = np.where(lens[:, None] > 0, nrm / np.where(lens > 0, lens, 1.0)[:, None], 0.0)
+        vn = np.zeros_like(p)                          # mitred vertex offsets (unit offset of every side)
+        for i in range(len(p)):
+            prev = nrm[i - 1] if i > 0 else (nrm[-1] if closed else None)
+            nxt = nrm[i] if i < len(nrm) else (nrm[0] if closed else None)
+            cand = [v for v in (prev, nxt) if v is not None and np.any(v)]
+            if not cand:
+                continue
+            m = sum(cand)
+            if len(cand) == 2:
+                denom = 1.0 + float(np.dot(cand[0], cand[1]))
+                vn[i] = m / denom if denom > 1e-6 else cand[1]
+            else:
+                vn[i] = m
+        total = DrawResult(0, False)
+        for v in parse_layers(layers):
+            q = p + v * self.dp * vn
+            tris = []
+            for a, b in zip(q[:-1], q[1:]):
+                tris += [[a, b, b + e], [a, b + e, a + e]]
+            res = self.draw_triangles(np.array(tris))
+            total = DrawResult(total.nodes + res.nodes, total.clipped or res.clipped)
+        return total
+
+    # --------------------------------------------------------------------------------- redraw
+    def _kind_mask(self, codes, kind, mk=None):
+        if kind == "void":
+            return codes == 0
+        if kind == "fluid":
+            return (codes > 0) if mk is None else (codes == mk + 1)
+        if kind == "bound":
+            return (codes < 0) if mk is None else (codes == -(mk + 1))
+        raise GeometryError(f"unknown particle type '{kind}'; valid: void, fluid, bound")
+
+    def redraw(self, kind=None, mk=None):
+        """``<redraw [mkfluid|mkbound]>``: the particles of that mk (every particle without one) take the current
+        mk."""
+        value = self._require_mk()
+        sel = (self._code != 0) if kind is None else self._kind_mask(self._code, kind, mk)
+        n = int(sel.sum())
+        if self.draw_points:
+            self._code[sel] = value
+        return DrawResult(n, False)
+
+    def redraw_near(self, target, border, target_mk=None, border_mk=None, times=1, dirs=None):
+        """``<redrawnear targettp [targetmk] bordertp [bordermk] [times]>``: the nodes of the target type (and mk)
+        that have a lattice face neighbour (±x, ±y, ±z; ``<dirfilter>`` restricts the directions: ``left`` the
+        neighbour at −x, ``right`` +x, ``front`` −y, ``back`` +y, ``bottom`` −z, ``top`` +z) of the border type
+        take the current mk; repeated ``times`` times (each pass sees the previous one's result).
+        [INF: GenCase's neighbourhood is not documented; the face neighbours are the engine's rule everywhere.]"""
+        value = self._require_mk()
+        names = ("left", "right", "front", "back", "bottom", "top")
+        use = set(names) if dirs is None else _parse_names(dirs, names, "dirfilter", {"all": names})
+        if self.dim == 2:
+            use -= {"front", "back"}
+        total = 0
+        for _ in range(int(times)):
+            code = self._code
+            tgt = self._kind_mask(code, target, target_mk)
+            brd = self._kind_mask(code, border, border_mk)
+            near = np.zeros_like(tgt)
+            # array axes (z, y, x); the neighbour at -x of node i is i-1
+            for name, axis, step in (("left", 2, -1), ("right", 2, 1), ("front", 1, -1), ("back", 1, 1),
+                                     ("bottom", 0, -1), ("top", 0, 1)):
+                if name not in use or code.shape[axis] < 2:
+                    continue
+                dst = [slice(None)] * 3
+                src = [slice(None)] * 3
+                if step < 0:
+                    dst[axis], src[axis] = slice(1, None), slice(None, -1)
+                else:
+                    dst[axis], src[axis] = slice(None, -1), slice(1, None)
+                near[tuple(dst)] |= brd[tuple(src)]
+            sel = tgt & near
+            n = int(sel.sum())
+            total += n
+            if self.draw_points:
+                code[sel] = value
+            if n == 0:
+                break
+        return DrawResult(total, False)
+
+    def reset_draw(self):
+        """``<resetdraw>``: forget the shapes recorded for ``<shapeout>`` (the particles stay)."""
+        self._shapes = []
+
+    def draw_mesh(self, path, move=(0, 0, 0), rotate=(0, 0, 0), scale=(1, 1, 1), autofill=False, transforms=None):
+        """``drawfilestl`` / ``drawfileply`` / ``drawfilevtk``: the mesh put through its own transforms, then the
+        current matrix. ``transforms`` is the list of ``("move"|"rotate"|"scale", xyz)`` in the order of the child
+        elements (the first child acts first, as in GenCase); without it: scale, rotate, move. ``rotate`` turns
+        counter-clockwise (right-hand rule) by angx about x, then angy about y, then angz about z (fixed axes).
+
+        A mesh entirely outside the domain draws nothing (the front end warns).
         The surface nodes (within dp/2 of a triangle) are drawn in drawmode face and full; the interior (inside
         test) in full and solid mode and with ``autofill``. Solid mode and autofill need a closed (watertight)
         mesh; in full mode an open mesh draws its surface only.
@@ -330,9 +549,16 @@ class Drawing:
         if not path.is_absolute():
             path = self.basedir / path
         mesh = meshfill.load_mesh(path)
-        rx, ry, rz = _vec3(rotate, "drawrotate")
-        local = (translation(move) @ rotation_matrix(rz, (0, 0, 1)) @ rotation_matrix(ry, (0, 1, 0))
-                 @ rotation_matrix(rx, (1, 0, 0)) @ scaling(scale))
+        if transforms is None:
+            transforms = [("scale", scale), ("rotate", rotate), ("move", move)]
+        local = np.eye(4)
+        for kind, v in transforms:
+            if kind == "move":
+                local = translation(v) @ local
+            elif kind == "scale":
+                local = scaling(v) @ local
+            else:
+                local = euler_ccw(v) @ local
         world = self._matrix @ local
         verts = mesh.vertices @ world[:3, :3].T + world[:3, 3]
         tris = verts[mesh.faces]
@@ -348,7 +574,7 @@ class Drawing:
 
         r = 0.5 * self.dp
         lo, hi = self._block_for(verts.min(axis=0) - r, verts.max(axis=0) + r)
-        shape = tuple(int(v) for v in (hi - lo + 1)[::-1])
+        shape = tuple(max(int(v), 0) for v in (hi - lo + 1)[::-1])
         band = np.zeros(shape, dtype=bool)
         inside = np.zeros(shape, dtype=bool)
         if min(shape) > 0:
@@ -382,7 +608,7 @@ class Drawing:
         return result
 
     # ------------------------------------------------------------------------------------------ fills
-    def fill_box(self, seed, modefill, point, size):
+    def fill_box(self, seed, modefill, point, size, border_mk=None):
         """Flood-fill with the current mk from ``seed``: the nodes of the kinds in ``modefill`` connected to the
         seed through face neighbours, strictly inside the box (its faces are barriers). Box and seed go through
         the current matrix. ``border`` also paints the nodes bordering the flooded region (inside the box)."""
@@ -400,7 +626,11 @@ class Drawing:
         region = self._flags(box, lo, shape, grow) == 0
         clipped = bool(np.any(corners.min(axis=0)[self._axes] < self.origin[self._axes] - self.tol)
                        or np.any(corners.max(axis=0)[self._axes] > self._last[self._axes] + self.tol))
-        return DrawResult(self._flood(lo, region, seed, kinds, value), clipped)
+        return DrawResult(self._flood(lo, region, seed, kinds, value, border_mk), clipped)
+
+    def fill_void_point(self, seed):
+        """``<fillvoidpoint>``: :meth:`fill_point` with modefill void."""
+        return self.fill_point(seed, {"void"})
 
     def fill_point(self, seed, modefill):
         """Like :meth:`fill_box` over the whole domain."""
@@ -409,7 +639,9 @@ class Drawing:
         region = np.ones(self._code.shape, dtype=bool)
         return DrawResult(self._flood(np.zeros(3, dtype=np.int64), region, seed, kinds, value), False)
 
-    def _flood(self, lo, region, seed, kinds, value) -> int:
+    def _flood(self, lo, region, seed, kinds, value, border_mk=None) -> int:
+        """Paint the component of the seed. With ``border_mk`` (``fillbox mkbound=``) only the boundary nodes of
+        that mkbound are barriers: the flood passes through other boundary nodes without painting them."""
         from scipy import ndimage
 
         shape_xyz = np.array(region.shape[::-1])
@@ -423,13 +655,17 @@ class Drawing:
         seed_at = self._seed_node(seed, lo, cand)
         if seed_at is None:
             return 0
+        passable = cand
+        if border_mk is not None:
+            passable = cand | ((codes < 0) & (codes != -(int(border_mk) + 1)) & region)
         structure = ndimage.generate_binary_structure(3, 1)
-        labels, _ = ndimage.label(cand, structure=structure)
-        comp = labels == labels[seed_at]
+        labels, _ = ndimage.label(passable, structure=structure)
+        comp = (labels == labels[seed_at]) & cand
         paint = comp if base else np.zeros_like(comp)
         if "border" in kinds:
             paint = paint | (ndimage.binary_dilation(comp, structure=structure) & region & ~comp)
-        codes[paint] = value
+        if self.draw_points:
+            codes[paint] = value
         return int(paint.sum())
 
     def _seed_node(self, seed, lo, cand):
@@ -604,7 +840,7 @@ class Drawing:
         corners = self._corners(*solid.local_bounds(max(grows) + tol))
         world_lo, world_hi = corners.min(axis=0), corners.max(axis=0)
         lo, hi = self._block_for(world_lo, world_hi)
-        shape = tuple(int(v) for v in (hi - lo + 1)[::-1])
+        shape = tuple(max(int(v), 0) for v in (hi - lo + 1)[::-1])   # 0: the shape lies outside the domain
         sel = np.zeros(shape, dtype=bool)
         if mode is not None and min(shape) > 0:
             for g in grows:
@@ -619,7 +855,8 @@ class Drawing:
         return result
 
     def _record(self, make) -> None:
-        self._shapes.append(_Shape(self._kind, self._mk, make))
+        if self.draw_shapes:
+            self._shapes.append(_Shape(self._kind, self._mk, make))
 
     def _write(self, lo, sel, value, world_lo, world_hi) -> DrawResult:
         """Write ``value`` on the selected nodes of the block at ``lo`` that lie in the domain."""
@@ -632,7 +869,7 @@ class Drawing:
         else:
             inner = sel[a[2] - lo[2]:b[2] - lo[2], a[1] - lo[1]:b[1] - lo[1], a[0] - lo[0]:b[0] - lo[0]]
         n_in = int(inner.sum())
-        if n_in:
+        if n_in and self.draw_points:
             self._code[a[2]:b[2], a[1]:b[1], a[0]:b[0]][inner] = value
         ax = self._axes
         outside = bool(np.any(np.asarray(world_lo)[ax] < self.origin[ax] - self.dp + self.tol)
@@ -648,3 +885,39 @@ def _positive(v, what: str) -> float:
     if not (math.isfinite(f) and f > 0):
         raise GeometryError(f"{what} must be > 0, got {v!r}")
     return f
+
+
+def _parse_ids(mask, what: str) -> list[int]:
+    """Face numbers ``"1 | 2 | 6"`` (or an int / iterable of ints)."""
+    if mask is None:
+        return []
+    if isinstance(mask, str):
+        parts = [p.strip() for p in mask.split("|") if p.strip()]
+    elif np.isscalar(mask):
+        parts = [mask]
+    else:
+        parts = list(mask)
+    out = []
+    for p in parts:
+        try:
+            fp = float(p)
+        except (TypeError, ValueError):
+            raise GeometryError(f"{what} mask must be face numbers combined with '|', got {mask!r}") from None
+        if fp != int(fp) or fp < 0:
+            raise GeometryError(f"{what} mask must be non-negative integers, got {mask!r}")
+        out.append(int(fp))
+    return out
+
+
+def _marker(p, r):
+    import trimesh
+    return trimesh.creation.box(extents=(2 * r, 2 * r, 2 * r)).apply_translation(p)
+
+
+def _polyline_tube(w, r):
+    import trimesh
+    parts = []
+    for a, b in zip(w[:-1], w[1:]):
+        if np.linalg.norm(b - a) > 0:
+            parts.append(trimesh.creation.cylinder(radius=r, segment=np.array([a, b]), sections=8))
+    return trimesh.util.concatenate(parts) if parts else _marker(w[0], r)

@@ -31,6 +31,8 @@ def load_mesh(path: Path):
     path = Path(path)
     if not path.is_file():
         raise GeometryError(f"mesh file '{path}' not found")
+    if path.suffix.lower() in (".vtk", ".vtp", ".vtu"):
+        return _load_vtk(path)
     try:
         mesh = trimesh.load(str(path), force="mesh")
     except Exception as exc:                     # trimesh raises many kinds for a corrupt file
@@ -38,6 +40,23 @@ def load_mesh(path: Path):
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise GeometryError(f"mesh file '{path.name}' holds no triangles")
     return mesh
+
+
+def _load_vtk(path: Path):
+    """A VTK surface (``drawfilevtk``: legacy .vtk, .vtp, .vtu) as one triangle mesh: its polygons triangulated
+    (pyvista reads the file)."""
+    import pyvista
+    import trimesh
+
+    try:
+        data = pyvista.read(str(path))
+        surf = data.extract_surface().triangulate()
+    except Exception as exc:                     # VTK readers raise many kinds for a corrupt file
+        raise GeometryError(f"cannot read VTK file '{path.name}': {exc}") from None
+    faces = np.asarray(surf.faces).reshape(-1, 4)[:, 1:] if surf.n_cells else np.zeros((0, 3), dtype=np.int64)
+    if len(faces) == 0:
+        raise GeometryError(f"VTK file '{path.name}' holds no polygons")
+    return trimesh.Trimesh(vertices=np.asarray(surf.points, dtype=np.float64), faces=faces, process=True)
 
 
 def _ragged(counts: np.ndarray):

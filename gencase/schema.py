@@ -27,8 +27,10 @@ from lxml import etree
 
 from nnsph.errors import CaseError, closest
 
-#: attributes every element may carry
-COMMON_ATTRS = ("comment", "units_comment", "active")
+#: attributes every element may carry: DualSPHysics' labels and comments (``comment``, ``units_comment``,
+#: ``unit_comment``, ``cmt``), its switch ``active``, and ``value0`` (a former value kept beside ``value`` by the
+#: official examples); none changes the case
+COMMON_ATTRS = ("comment", "units_comment", "unit_comment", "cmt", "active", "value0")
 
 
 @dataclass(frozen=True)
@@ -44,13 +46,20 @@ class Spec:
     unsupported: dict[str, str] = field(default_factory=dict)        # child tag -> why
     unsupported_attrs: dict[str, str] = field(default_factory=dict)  # attribute -> why
     ignored: str | None = None                  # accepted with this warning, otherwise without effect
+    free: bool = False                          # any attribute and any child (a module section carried as given)
 
 
-def _s(*attrs, req=(), ch=None, rch=(), single=None, text=False, uns=None, uattrs=None, ignored=None) -> Spec:
+def _s(*attrs, req=(), ch=None, rch=(), single=None, text=False, uns=None, uattrs=None, ignored=None,
+       free=False) -> Spec:
     ch = dict(ch or {})
     return Spec(attrs=tuple(attrs) + tuple(req), required=tuple(req), children=ch, required_children=tuple(rch),
                 single=tuple(ch) if single is None else tuple(single), text=text, unsupported=dict(uns or {}),
-                unsupported_attrs=dict(uattrs or {}), ignored=ignored)
+                unsupported_attrs=dict(uattrs or {}), ignored=ignored, free=free)
+
+
+#: a physics-module section nnsph carries into the resolved case as given (any attributes, any children); the
+#: solver decides at start-up whether it can run it (solver/modules.py)
+FREE = Spec(free=True)
 
 
 NOT_IMPL = "not implemented by nnsph"
@@ -92,30 +101,57 @@ MKCONFIG = _s("boundcount", "fluidcount", ch={
 
 # -- <geometry><commands><mainlist> ----------------------------------------------------------------------------
 _BOX_CHILDREN = {"point": VEC, "size": VEC, "endpoint": VEC}
-_MESH = _s("autofill", req=("file",), ch={
-    "drawmove": VEC, "drawrotate": _s(req=("angx", "angy", "angz")), "drawscale": VEC},
-    uns={"drawcenter": NOT_IMPL, "clipdomain": NOT_IMPL, "depth": NOT_IMPL},
-    uattrs={"advanced": NOT_IMPL, "reverse": NOT_IMPL})
+_DRAWTF = {"drawmove": VEC, "drawrotate": _s(req=("angx", "angy", "angz")), "drawscale": VEC}
+_MESH = _s("autofill", "objname", "advanced", "reverse", req=("file",),
+           ch={**_DRAWTF, "depth": _s("depthmin", "depthmax")}, single=None,
+           uns={"drawcenter": NOT_IMPL, "clipdomain": NOT_IMPL})
+_POINTS = {"point": VEC}
+_OBJ = ("objname",)
 
 COMMANDS = {
-    "setmkfluid": _s(req=("mk",)),
-    "setmkbound": _s(req=("mk",)),
+    "setmkfluid": _s("name", req=("mk",)),
+    "setmkbound": _s("name", req=("mk",)),
     "setmkvoid": _s(),
+    "setmknextfluid": _s(req=("next",)),
+    "setmknextbound": _s(req=("next",)),
     "setdrawmode": _s(req=("mode",)),
     "setshapemode": _s(text=True),
     "setfrdrawmode": _s("auto", ignored="ignored: GenCase's free drawing mode (particles on the exact shape "
                                         "surface) is not implemented; shapes are drawn on the lattice"),
-    "drawbox": _s(ch={"boxfill": _s(text=True), **_BOX_CHILDREN, "layers": LAYERS}, rch=("boxfill", "point")),
-    "drawcylinder": _s("mask", req=("radius",), ch={"point": VEC, "layers": LAYERS}, single=("layers",),
+    "setactive": _s("drawpoints", "drawshapes", "vtkout"),
+    "setnormalinvert": _s(req=("invert",)),
+    "setboxlimitmode": _s(req=("mode",)),
+    "setdpctes": _s("cteline", "ctetriangleweight", "ctetrianglelimits", "ctesphere", "ctespherenumsides",
+                    "cteellipsoid", "ctecylindertube", "ctecylindercover", "ctecylindernumsides",
+                    "cterevolutionnumsides"),
+    "dpctessave": _s(), "dpctesload": _s(), "dpctesreset": _s(),
+    "resetdraw": _s(),
+    "drawbox": _s(*_OBJ, ch={"boxfill": _s(text=True), **_BOX_CHILDREN, "layers": LAYERS}, rch=("boxfill", "point")),
+    "drawcylinder": _s("mask", *_OBJ, req=("radius",), ch={"point": VEC, "layers": LAYERS}, single=("layers",),
                        rch=("point",)),
-    "drawsphere": _s(req=("radius",), ch={"point": VEC, "layers": LAYERS}, rch=("point",)),
-    "drawprism": _s("mask", ch={"point": VEC}, single=(), rch=("point",)),
+    "drawsphere": _s("mask", *_OBJ, req=("radius",), ch={"point": VEC, "layers": LAYERS}, rch=("point",)),
+    "drawprism": _s("mask", *_OBJ, ch=_POINTS, single=(), rch=("point",)),
+    "drawextrude": _s("closed", *_OBJ, ch={"point": VEC, "extrude": VEC, "layers": LAYERS},
+                      single=("extrude", "layers"), rch=("point", "extrude")),
+    "drawline": _s(*_OBJ, ch=_POINTS, single=(), rch=("point",)),
+    "drawlines": _s(*_OBJ, ch=_POINTS, single=(), rch=("point",)),
+    "drawpoint": _s(*_OBJ, req=("x", "y", "z")),
+    "drawpoints": _s(*_OBJ, ch=_POINTS, single=(), rch=("point",)),
+    "drawtriangle": _s(*_OBJ, ch=_POINTS, single=(), rch=("point",)),
+    "drawquadri": _s(*_OBJ, ch=_POINTS, single=(), rch=("point",)),
     "drawfilestl": _MESH,
     "drawfileply": _MESH,
-    "fillbox": _s(req=("x", "y", "z"), ch={"modefill": _s(text=True), **_BOX_CHILDREN},
-                  rch=("modefill", "point"), uattrs={"mkfluid": NOT_IMPL, "mkbound": NOT_IMPL}),
-    "fillpoint": _s(req=("x", "y", "z"), ch={"modefill": _s(text=True)}, rch=("modefill",),
-                    uattrs={"mkfluid": NOT_IMPL, "mkbound": NOT_IMPL}),
+    "drawfilevtk": _s("autofill", "objname", "advanced", "reverse", req=("file",),
+                      ch={**_DRAWTF, "depth": _s("depthmin", "depthmax"), "polyselec": _s(text=True)},
+                      uns={"drawcenter": NOT_IMPL, "clipdomain": NOT_IMPL}),
+    "drawbathymetry": FREE,
+    "fillbox": _s("mkfluid", "mkbound", req=("x", "y", "z"), ch={"modefill": _s(text=True), **_BOX_CHILDREN},
+                  rch=("modefill", "point")),
+    "fillpoint": _s("mkfluid", "mkbound", req=("x", "y", "z"), ch={"modefill": _s(text=True)}, rch=("modefill",)),
+    "fillvoidpoint": _s(req=("x", "y", "z")),
+    "redraw": _s("mkfluid", "mkbound"),
+    "redrawnear": _s("times", "targetmk", "bordermk", req=("targettp", "bordertp"),
+                     ch={"dirfilter": _s(text=True)}),
     "move": VEC,
     "scale": VEC,
     "rotate": _s(req=("ang", "x", "y", "z")),
@@ -123,26 +159,33 @@ COMMANDS = {
     "matrixreset": _s(),
     "matrixsave": _s(),
     "matrixload": _s(),
-    "shapeout": _s("file", uattrs={"reset": NOT_IMPL, "format": NOT_IMPL, "savenormal": NOT_IMPL}),
+    "shapeout": _s("file", "reset", "format", "savenormal"),
+    # XML variables and messages: resolved by gencase.xmlvars before the commands run
+    "newvarcte": FREE, "newvar": FREE, "setvar": FREE, "delvar": _s("vars"), "exportvar": _s("vars"),
+    "printf": _s("text", "if"), "abort": _s("text", "if"), "debugout": _s(),
+    "pointsmkout": _s("file"), "cellsout": _s("file", "mkfluid", "mkbound"),
+    "runlist": _s("times", req=("name",)),
 }
 
 #: GenCase commands of GenCase_CaseTemplate.xml that nnsph does not implement (an error, never skipped)
 UNSUPPORTED_COMMANDS = (
-    "resetdraw statesave stateload dpctessave dpctesload dpctesreset setdpctes rotateadv mksave mkload "
-    "setmknextfluid setmknextbound setmknextauto setnormalinvert setactive setboxlimitmode setpattern setmkbackvoid "
-    "setmkbackfluid setmkbackbound setmkbackclear clipreset clipdomain clipplane clipbox drawpoint drawpoints "
-    "setlinebegin drawlineto drawline drawlines drawtriangle drawquadri drawtrianglesstrip drawtrianglesfan "
-    "drawpolygon drawtriangles drawfigure drawpyramid drawbeach drawextrude drawellipsoid drawwave drawfilevtk "
-    "drawfilevtm drawfilecsv drawbathymetry fillvoidpoint fillfigure fillprism redraw redrawbox redrawnear "
-    "redrawnearbox varssave varsload newvarcte newvar setvar newvarstrcte newvarstr setvarstr delvar exportvar "
-    "debugout cellsout pointsmkout printf abort runlist").split()
+    "statesave stateload rotateadv mksave mkload setmknextauto setpattern setmkbackvoid "
+    "setmkbackfluid setmkbackbound setmkbackclear clipreset clipdomain clipplane clipbox "
+    "setlinebegin drawlineto drawtrianglesstrip drawtrianglesfan "
+    "drawpolygon drawtriangles drawfigure drawpyramid drawbeach drawellipsoid drawwave "
+    "drawfilevtm drawfilecsv fillfigure fillprism redrawbox redrawnearbox "
+    "varssave varsload newvarstrcte newvarstr setvarstr").split()
 
+_MAINLIST = _s(ch=COMMANDS, single=(), uns={c: NOT_IMPL for c in UNSUPPORTED_COMMANDS})
 GEOMETRY = _s(ch={
-    "definition": _s(req=("dp",), ch={"pointmin": VEC, "pointmax": VEC}, rch=("pointmin", "pointmax"),
-                     uns={"pointref": NOT_IMPL}),
-    "commands": _s(ch={"mainlist": _s(ch=COMMANDS, single=(), uns={c: NOT_IMPL for c in UNSUPPORTED_COMMANDS})},
-                   rch=("mainlist",), uns={"list": NOT_IMPL + " (named command lists / <runlist>)"}),
-}, rch=("definition", "commands"), uns={"predefinition": NOT_IMPL + " (XML variables)"})
+    "predefinition": _s(ch={"newvarcte": FREE, "newvar": FREE, "setvar": FREE}, single=()),
+    "definition": _s(req=("dp",), ch={"pointref": VEC, "pointmin": VEC, "pointmax": VEC},
+                     rch=("pointmin", "pointmax")),
+    "commands": _s(ch={"mainlist": _MAINLIST,
+                       "list": _s("printcall", req=("name",), ch=COMMANDS, single=(),
+                                  uns={c: NOT_IMPL for c in UNSUPPORTED_COMMANDS})},
+                   single=("mainlist",), rch=("mainlist",)),
+}, rch=("definition", "commands"))
 
 # -- <initials> ------------------------------------------------------------------------------------------------
 _DENSITY_IGNORED = ("ignored: nnsph sets the initial fluid densities from <rhopgradient> and the phase rhop "
@@ -161,7 +204,9 @@ INITIALS = _s(ch={
                           ignored=_DENSITY_IGNORED),
     "densitydepth": _s("mkfluid", ch={"posswl": VEC, "gravity": VEC, "rhop0": VALUE, "gamma": VALUE, "b": VALUE},
                        ignored=_DENSITY_IGNORED),
-}, single=(), uns={t: NOT_IMPL for t in ("velwave", "velmesh", "densitymesh", "move", "moverandom", "rotateaxis")})
+    "moverandom": _s("mkfluid", "mkbound", ch={"seed": VALUE, "dpfactor": _s("v", "value"),
+                                                "range": _s("x", "y", "z", "v", "value")}, single=None),
+}, single=(), uns={t: NOT_IMPL for t in ("velwave", "velmesh", "densitymesh", "move", "rotateaxis")})
 
 # -- <motion> ----------------------------------------------------------------------------------------------------
 def _mv(*attrs, ch=None, rch=()):
@@ -169,7 +214,14 @@ def _mv(*attrs, ch=None, rch=()):
 
 
 _AXIS = {"axisp1": VEC, "axisp2": VEC}
+#: motions read from a file: read, checked (the file exists) and carried; nnsolve refuses them
+FILE_MOVEMENTS = ("mvfile", "mvrectfile", "mvrotfile", "mvrotadvfile", "mvpathfile")
+_FILEMV = _s("next", "anglesunits", req=MOVEMENT_ATTRS,
+             ch={"file": _s("fields", "fieldtime", "fieldx", "fieldy", "fieldz", "fieldang1", "fieldang2",
+                            "fieldang3", req=("name",)), **{t: VEC for t in ("axisp1", "axisp2", "center")},
+                 "intrinsic": VALUE, "axes": VALUE, "movecenter": VALUE}, rch=("file",))
 MOVEMENTS = {
+    **{t: _FILEMV for t in FILE_MOVEMENTS},
     "wait": _s("next", req=MOVEMENT_ATTRS),
     "mvnull": _s("next", "duration", req=("id",)),
     "mvrect": _mv(ch={"vel": VEC}, rch=("vel",)),
@@ -183,23 +235,23 @@ MOVEMENTS = {
 MOTION = _s(ch={
     "objreal": _s(req=("ref",), ch={"begin": _s("finish", req=("mov", "start")), **MOVEMENTS},
                   single=("begin",), rch=("begin",),
-                  uns={t: NOT_IMPL for t in ("mvcirace", "mvcirsinu", "mvrectfile", "mvrotfile", "mvrotadvfile",
-                                             "mvpathfile", "mvrectmov", "mvrotmov")}),
+                  uns={t: NOT_IMPL for t in ("mvcirace", "mvcirsinu", "mvrectmov", "mvrotmov")}),
 }, single=(), uns={"obj": NOT_IMPL + " (nested virtual motion objects)"})
 
 # -- <floatings> -------------------------------------------------------------------------------------------------
+_IMPOSED = _s("file", ch={"vel": _s("time", "x", "y", "z")}, single=())
 FLOATINGS = _s(ch={
-    "floating": _s("rhopbody", req=("mkbound",), ch={
+    "floating": _s("rhopbody", "relativeweight", "property", req=("mkbound",), ch={
         "massbody": VALUE, "masspart": VALUE, "center": VEC, "inertia": VEC, "translationDOF": VEC,
-        "rotationDOF": VEC, "linearvelini": VEC, "angularvelini": VEC},
-        uns={t: NOT_IMPL for t in ("inertiafull", "linearvel", "angularvel", "linearforce", "angularforce")},
-        uattrs={"property": NOT_IMPL + " (<properties>)"}),
+        "rotationDOF": VEC, "linearvelini": VEC, "angularvelini": VEC, "inertiafull": FREE,
+        "linearvel": _IMPOSED, "angularvel": _IMPOSED, "linearforce": _IMPOSED, "angularforce": _IMPOSED}),
 }, single=())
 
 CASEDEF = _s("requiredversion", ch={
     "constantsdef": CONSTANTSDEF, "mkconfig": MKCONFIG, "geometry": GEOMETRY, "initials": INITIALS,
     "motion": MOTION, "floatings": FLOATINGS,
-}, rch=("geometry",), uns={"patterns": NOT_IMPL, "properties": NOT_IMPL, "normals": NOT_IMPL + " (mDBC normals)"})
+    "properties": FREE, "normals": FREE,
+}, rch=("geometry",), uns={"patterns": NOT_IMPL})
 
 # -- <execution> -------------------------------------------------------------------------------------------------
 PHASE_VALUE_TAGS = ("rhop", "csound", "gamma", "visco", "tau_yield", "tau_max", "Bi_multi", "HBP_m", "HBP_n",
@@ -207,10 +259,13 @@ PHASE_VALUE_TAGS = ("rhop", "csound", "gamma", "visco", "tau_yield", "tau_max", 
 PHASE_ALIASES = {"rho": "rhop", "rho_p": "rhop"}
 NNPHASES = _s(ch={"phase": _s(req=("mkfluid",), ch={t: VALUE for t in PHASE_VALUE_TAGS + tuple(PHASE_ALIASES)})},
               single=())
-_SPECIAL_UNSUPPORTED = ("timeout", "damping", "inout", "initialize", "gauges", "wavepaddles", "shifting",
-                        "chrono", "moorings", "accinputs", "mlayerpistons", "relaxationzones", "boundextrap",
-                        "bodies", "vres", "flexstruc", "savedt", "partsout")
-SPECIAL = _s(ch={"nnphases": NNPHASES}, uns={t: NOT_IMPL for t in _SPECIAL_UNSUPPORTED})
+#: the <special> sections of DualSPHysics physics modules: read and carried into the resolved case as given;
+#: nnsolve refuses, at start-up, those it cannot simulate (solver/modules.py)
+MODULE_SECTIONS = ("timeout", "damping", "inout", "initialize", "gauges", "wavepaddles", "shifting", "chrono",
+                   "moorings", "accinputs", "mlayerpistons", "relaxationzones", "boundextrap", "bodies", "vres",
+                   "flexstrucs", "savedt", "partsout")
+SPECIAL = _s(ch={"nnphases": NNPHASES, **{t: FREE for t in MODULE_SECTIONS}}, single=("nnphases",)
+             + MODULE_SECTIONS)
 _DOMAIN_VALUE = _s("x", "y", "z")
 PARAMETERS = _s(ch={
     "parameter": _s(req=("key", "value")),
@@ -245,8 +300,22 @@ def validate(root: etree._Element, src: str, warn: Callable[[etree._Element, str
     _validate(root, CASE, src, warn)
 
 
+def _strip_disabled(el, src):
+    """Remove the disabled descendants (``active="false"``, ``<_tag>``) of a free section."""
+    for child in list(el):
+        if not isinstance(child.tag, str):
+            continue
+        if child.tag.startswith("_") or not _check_active(child, src):
+            el.remove(child)
+        else:
+            _strip_disabled(child, src)
+
+
 def _validate(el, spec: Spec, src, warn):
     where = dict(file=src, line=el.sourceline, element=el.tag)
+    if spec.free:
+        _strip_disabled(el, src)
+        return
     for name in el.attrib:
         if name in spec.attrs or name in COMMON_ATTRS or name.startswith("_"):
             continue

@@ -143,7 +143,8 @@ class Sphere:
 
 
 class Prism:
-    """The convex hull of two triangles (p0 p1 p2) and (p3 p4 p5), as in ``<drawprism>``.
+    """The convex hull of two polygons (p0 … pn−1) and (pn … p2n−1), as in ``<drawprism>`` when the second polygon
+    is not the first one moved (a tapering hull); for two triangles: (p0 p1 p2) and (p3 p4 p5).
 
     Parts (mask codes): 1 the triangle p0p1p2, 2 the triangle p3p4p5, 4 the side p0p1(p4p3), 8 the side p1p2(p5p4),
     16 the side p2p0(p3p5). A hull facet that belongs to none of them (a twisted prism, whose hull is not the
@@ -151,14 +152,18 @@ class Prism:
     """
 
     PARTS = ("triangle1", "triangle2", "side01", "side12", "side20")
-    _GROUPS = ({0, 1, 2}, {3, 4, 5}, {0, 1, 3, 4}, {1, 2, 4, 5}, {0, 2, 3, 5})
 
     def __init__(self, points):
         from scipy.spatial import ConvexHull, QhullError
 
         pts = np.asarray(points, dtype=np.float64)
-        if pts.shape != (6, 3):
-            raise GeometryError(f"drawprism needs 6 points (two triangles), got {len(pts)}")
+        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 6 or len(pts) % 2:
+            raise GeometryError(f"drawprism needs two polygons of >= 3 points, got {len(pts)} points")
+        n = len(pts) // 2
+        self.n = n
+        # parts: the two polygons, then side i (points i, i+1 and their partners in the second polygon)
+        self._GROUPS = [set(range(n)), set(range(n, 2 * n))] + [
+            {i, (i + 1) % n, n + i, n + (i + 1) % n} for i in range(n)]
         try:
             hull = ConvexHull(pts)
         except QhullError:
@@ -171,9 +176,9 @@ class Prism:
             code = 0
             for b, group in enumerate(self._GROUPS):
                 if s <= group:
-                    code = 1 << b
+                    code = 1 << min(b, 7)
                     break
-            bits.append(code or 0b11111)
+            bits.append(code or 0xFF)
         self.bits = np.array(bits, dtype=np.uint8)
 
     def check_grow(self, grow: float) -> None:
@@ -198,3 +203,99 @@ class Prism:
         eq[:, 3] -= grow
         corners = HalfspaceIntersection(eq, self.points.mean(axis=0)).intersections
         return trimesh.convex.convex_hull(corners)
+
+
+class PolyPrism:
+    """A right or oblique prism over a planar polygon (``<drawprism>`` with 2·n points: the base polygon p0 … pn−1,
+    then the top polygon, the base moved by one vector d). The polygon may be non-convex (a stepped tank); repeated
+    points (a zero-length side) are allowed.
+
+    Parts: bit 0 the base polygon, bit 1 the top, bit 2+i the side from p_i to p_i+1 (sides beyond the sixth
+    share bit 7). A point is inside when 0 ≤ t ≤ 1 along d and its projection along d onto the base plane lies in
+    the polygon (even–odd rule), both within ``grow``; outside the polygon it carries the bit of its nearest side.
+    """
+
+    def __init__(self, points):
+        pts = np.asarray(points, dtype=np.float64)
+        n = len(pts) // 2
+        if len(pts) % 2 or n < 3:
+            raise GeometryError(f"drawprism needs an even number of points (two polygons of >= 3), got {len(pts)}")
+        base, top = pts[:n], pts[n:]
+        d = top - base
+        self.d = d[0]
+        scale = float(np.max(np.ptp(pts, axis=0))) or 1.0
+        if np.max(np.abs(d - self.d)) > 1e-9 * scale:
+            raise GeometryError("drawprism: the second polygon must be the first one moved by one vector "
+                                "(oblique or twisted prisms of more than 3 sides are not implemented)")
+        c = base.mean(axis=0)
+        normal = np.zeros(3)
+        for i in range(n):                                   # Newell's normal of the polygon
+            a, b = base[i] - c, base[(i + 1) % n] - c
+            normal += np.cross(a, b)
+        if not np.linalg.norm(normal) > 0 or abs(float(np.dot(normal, self.d))) <= 1e-12 * scale * scale:
+            raise GeometryError("drawprism points are degenerate (the prism has no volume)")
+        self.nrm = normal / np.linalg.norm(normal)
+        e1 = base[np.argmax(np.linalg.norm(base - c, axis=1))] - c
+        e1 -= np.dot(e1, self.nrm) * self.nrm
+        self.e1 = e1 / np.linalg.norm(e1)
+        self.e2 = np.cross(self.nrm, self.e1)
+        self.origin = c
+        self.height = float(np.dot(self.d, self.nrm))       # signed extent of d along the normal
+        rel = base - c
+        self.poly = np.stack([rel @ self.e1, rel @ self.e2], axis=1)
+        self.points = pts
+        self.n = n
+        self.bits = np.array([1 << (2 + min(i, 5)) for i in range(n)], dtype=np.uint8)
+
+    PARTS = ("base", "top", "sides")
+
+    def check_grow(self, grow) -> None:
+        pass
+
+    def local_bounds(self, grow):
+        g = abs(float(np.max(grow))) * 2
+        return self.points.min(axis=0) - g, self.points.max(axis=0) + g
+
+    def part_flags(self, x, y, z, grow) -> np.ndarray:
+        g = float(np.max(grow))
+        p = np.stack([x - self.origin[0], y - self.origin[1], z - self.origin[2]], axis=-1)
+        h = p @ self.nrm
+        t = h / self.height
+        q = p - t[..., None] * self.d
+        u, v = q @ self.e1, q @ self.e2
+        f = np.zeros(np.shape(x), dtype=np.uint8)
+        hh = abs(self.height)
+        f |= ((t * hh) < -g).astype(np.uint8)
+        f |= ((t * hh) > hh + g).astype(np.uint8) << np.uint8(1)
+        inside = np.zeros(np.shape(x), dtype=bool)
+        best = np.full(np.shape(x), np.inf)
+        bit = np.zeros(np.shape(x), dtype=np.uint8)
+        for i in range(self.n):
+            (ax, ay), (bx, by) = self.poly[i], self.poly[(i + 1) % self.n]
+            if ay != by:                                     # even-odd crossing of a ray towards +u
+                inside ^= ((ay > v) != (by > v)) & (u < ax + (v - ay) * (bx - ax) / (by - ay))
+            ex, ey = bx - ax, by - ay
+            ll = ex * ex + ey * ey
+            if ll == 0.0:
+                continue
+            s = np.clip(((u - ax) * ex + (v - ay) * ey) / ll, 0.0, 1.0)
+            dist = np.hypot(u - ax - s * ex, v - ay - s * ey)
+            closer = dist < best
+            best = np.where(closer, dist, best)
+            bit = np.where(closer, self.bits[i], bit)
+        out = ~inside & (best > g)
+        f |= np.where(out, bit, np.uint8(0)).astype(np.uint8)
+        return f
+
+    def surface(self, grow: float):
+        import trimesh
+
+        n = self.n
+        verts = self.points.copy()
+        faces = []
+        for i in range(1, n - 1):
+            faces += [[0, i + 1, i], [n, n + i, n + i + 1]]
+        for i in range(n):
+            j = (i + 1) % n
+            faces += [[i, j, n + j], [i, n + j, n + i]]
+        return trimesh.Trimesh(vertices=verts, faces=np.array(faces), process=False)

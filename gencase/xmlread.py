@@ -1,15 +1,19 @@
 """Reading DualSPHysics ``_Def.xml`` files: a lenient normaliser in front of a strict, safe lxml parse.
 
-DualSPHysics reads its XML with a lenient parser and the official example files rely on it in exactly two ways
+DualSPHysics reads its XML with a lenient parser (TinyXML) and the official example files rely on it in four ways
 that a conforming XML parser rejects (reference/dualsphysics.md §1.1b):
 
 1. comments containing ``--`` or ending in ``-``: ``<!----Phase0---->``, ``<!---Phase 1--->``,
    ``<!--cylinder--->``;
 2. unescaped ``<`` and ``>`` inside attribute values:
-   ``comment="Use 1 to reduce to Newtonian, <1 for shear thinning >1 for shear thickenning "``.
+   ``comment="Use 1 to reduce to Newtonian, <1 for shear thinning >1 for shear thickenning "``;
+3. attributes without white space between them: ``value="3.55"comment="Width"`` (wavecoupling/03);
+4. a comment before the ``<?xml ...?>`` declaration (main/18 Bathymetry).
 
-:func:`normalise` rewrites exactly those two constructs — runs of ``-`` inside a comment body become ``=``, and
-``<``/``>`` inside a quoted attribute value become ``&lt;``/``&gt;`` — and nothing else. Every line break is kept,
+:func:`normalise` rewrites exactly the first three constructs — runs of ``-`` inside a comment body become ``=``,
+``<``/``>`` inside a quoted attribute value become ``&lt;``/``&gt;``, a space is put after a closing quote that is
+directly followed by the next attribute name — and nothing else; :func:`parse_text` drops a declaration that
+follows leading comments (replaced by its line breaks). Every line break is kept,
 so the line numbers lxml reports (``element.sourceline``, syntax errors) are the lines of the file on disk.
 lxml's recover mode is never used: it silently drops most of such a case.
 
@@ -27,8 +31,9 @@ from lxml import etree
 
 from nnsph.errors import CaseError
 
-_DECL = re.compile(r"^\s*<\?xml\b[^>]*\?>")
-_ENCODING = re.compile(rb"""^\s*<\?xml\b[^>]*\bencoding\s*=\s*["']([A-Za-z0-9._-]+)["']""")
+# the declaration, after white space and comments only (DualSPHysics accepts a comment before it)
+_DECL = re.compile(r"^(?:\s|<!--.*?-->)*(<\?xml\b[^>]*\?>)", re.DOTALL)
+_ENCODING = re.compile(rb"""^(?:\s|<!--.*?-->)*<\?xml\b[^>]*\bencoding\s*=\s*["']([A-Za-z0-9._-]+)["']""", re.DOTALL)
 
 
 def _fix_comment_body(body: str) -> str:
@@ -86,6 +91,8 @@ def normalise(text: str) -> str:
                     if c == quote:
                         quote = None
                         buf.append(c)
+                        if k + 1 < n and (text[k + 1].isalpha() or text[k + 1] == "_"):
+                            buf.append(" ")   # value="3.55"comment="..": TinyXML reads the next attribute
                     elif c == "<":
                         buf.append("&lt;")
                     elif c == ">":
@@ -139,7 +146,9 @@ def parse_text(text: str, src: str = "<string>") -> etree._Element:
     text = normalise(text)
     # lxml refuses str input that carries an encoding declaration; the text is already decoded. The declaration
     # is replaced by the line breaks it contained, so the line numbers do not move.
-    text = _DECL.sub(lambda m: "\n" * m.group(0).count("\n"), text, count=1)
+    m = _DECL.match(text)
+    if m:
+        text = text[:m.start(1)] + "\n" * m.group(1).count("\n") + text[m.end(1):]
     try:
         root = etree.fromstring(text, safe_parser())
     except etree.XMLSyntaxError as exc:

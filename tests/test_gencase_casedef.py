@@ -487,7 +487,8 @@ BAD = [
                                 FLUID + "\n" + FLUID.replace('mk="0"', 'mk="1"').replace('z="0.1"', 'z="0.7"')
                                 .replace('z="0.5"', 'z="0.2"') + TANK},
      '<setmkfluid mk="0"', r"fluid mkfluid=0 has no <phase mkfluid=0>"),
-    ("no fluid", {"commands": TANK}, "<mainlist>", r"the case has no fluid particles"),
+    ("no fluid, auto sound speed", {"commands": TANK}, "<constantsdef>", r"the speed of sound is 0 m/s"),
+    ("no particles", {"commands": '<setmkbound mk="0" />'}, "<mainlist>", r"the case has no particles"),
     ("missing STL", {"commands": FLUID + TANK + '\n<drawfilestl file="nope.stl" />'}, "<drawfilestl",
      r"no such mesh file 'nope.stl'"),
     ("coefh and hdp", {"constants": CONSTANTS + '\n<hdp value="2" />'}, "<hdp", r"either <coefh> or <hdp>"),

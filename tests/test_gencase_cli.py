@@ -67,7 +67,7 @@ BAD = [
     ("parameter", dict(parameters=PARAMETERS + '\n<parameter key="Shiftng" value="1" />'), 'key="Shiftng"',
      "parameter", "did you mean 'Shifting'"),
     ("dp", dict(dp=-0.1), "<definition", "definition", "dp must be > 0"),
-    ("no fluid", dict(commands=TANK), "<mainlist>", "mainlist", "no fluid particles"),
+    ("no fluid", dict(commands=TANK), "<constantsdef>", "constantsdef", "the speed of sound is 0 m/s"),
     ("stl", dict(commands=FLUID + TANK + '\n<drawfilestl file="gone.stl" />'), "<drawfilestl", "drawfilestl",
      "no such mesh file"),
 ]

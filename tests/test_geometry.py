@@ -90,8 +90,8 @@ def test_box_face_lists():
     d.set_mkbound(0)
     d.draw_box((0, 0, 0), (0.5, 0.4, 0.3), boxfill="top")
     assert np.allclose(d.particles()[0][:, 2], 0.3)
-    d.set_drawmode("solid")                              # a face list has no interior
-    assert d.draw_box((0, 0, 0), (0.5, 0.4, 0.3), boxfill="top").nodes == 0
+    d.set_drawmode("solid")            # GenCase draws a face list in drawmode solid too (main/07 CaseWavemaker2D)
+    assert d.draw_box((0, 0, 0), (0.5, 0.4, 0.3), boxfill="top").nodes == 30
     with pytest.raises(GeometryError, match="did you mean 'bottom'"):
         d.draw_box((0, 0, 0), (1, 1, 1), boxfill="botom")
 
@@ -245,7 +245,8 @@ def test_prism_counts_and_mask():
     assert prism("full") == 75
     assert prism("solid") == 9
     assert prism("face") == 66
-    assert prism("face", mask=1 | 2) == 66 - 2 * 3      # the end layers' 3 in-plane interior nodes drop out
+    # mask = face numbers: 1 the first triangle, 2 the second; their 3 in-plane interior nodes each drop out
+    assert prism("face", mask="1 | 2") == 66 - 2 * 3
     with pytest.raises(GeometryError, match="degenerate"):
         drawing3d().draw_prism([(0, 0, 0)] * 6)
 
@@ -413,8 +414,26 @@ def test_stl_transforms_and_basedir(box_stl):
     r = d.draw_mesh("box.stl", move=(0.1, 0, 0), rotate=(0, 0, 90), scale=(1, 1, 2))
     assert r.nodes == 6 * 5 * 7
     pos = d.particles()[0]
-    # scaled to z ∈ [0, 0.6], turned (GenCase sign) so that x → −y, y → x, then moved by +0.1 in x
-    assert np.allclose(pos.min(axis=0), [0.1, -0.5, 0]) and np.allclose(pos.max(axis=0), [0.5, 0, 0.6])
+    # scaled to z ∈ [0, 0.6], turned counter-clockwise about z (x → y, y → −x): x ∈ [−0.4, 0], y ∈ [0, 0.5];
+    # then moved by +0.1 in x
+    assert np.allclose(pos.min(axis=0), [-0.3, 0, 0]) and np.allclose(pos.max(axis=0), [0.1, 0.5, 0.6])
+
+
+def test_drawrotate_counter_clockwise_and_child_order(box_stl):
+    """<drawrotate> is counter-clockwise (right-hand rule) about x, then y, then z; <drawmove>/<drawrotate>/
+    <drawscale> act in the order of the child elements (CaseWaveRunup writes drawmove first)."""
+    from gencase.geometry import euler_ccw
+    assert np.allclose(euler_ccw((0, 0, 90))[:3, :3] @ [1, 0, 0], [0, 1, 0])
+    assert np.allclose(euler_ccw((90, 0, 0))[:3, :3] @ [0, 1, 0], [0, 0, 1])
+    assert np.allclose(euler_ccw((0, 90, 0))[:3, :3] @ [0, 0, 1], [1, 0, 0])
+    # x first, then z: (0,1,0) -x90-> (0,0,1) -z90-> (0,0,1); z first would give (-1,0,0)
+    assert np.allclose(euler_ccw((90, 0, 90))[:3, :3] @ [0, 1, 0], [0, 0, 1])
+    d = Drawing((-1, -1, -1), (1, 1, 1), DP, 3, basedir=box_stl.parent)
+    d.set_mkbound(0)
+    # move first (x ∈ [0.1, 0.6]), then turn 90° about z: x → y: y ∈ [0.1, 0.6], x ∈ [−0.4, 0]
+    d.draw_mesh("box.stl", transforms=[("move", (0.1, 0, 0)), ("rotate", (0, 0, 90))])
+    pos = d.particles()[0]
+    assert np.allclose(pos.min(axis=0), [-0.4, 0.1, 0]) and np.allclose(pos.max(axis=0), [0, 0.6, 0.3])
 
 
 def test_icosphere_band_and_inside_against_references(tmp_path):
