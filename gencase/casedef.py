@@ -226,7 +226,7 @@ def read_constantsdef(rd: _Reader, cd_el) -> K.ConstantsDef:
         elif tag == "gamma":
             cd.gamma = rd.num(el, minimum=0.0, strict_min=True)
         elif tag == "coefsound":
-            cd.coefsound = rd.num(el, minimum=0.0, strict_min=True)
+            cd.coefsound = rd.num(el, minimum=0.0)          # 0: the examples that give speedsound use it
         elif tag in ("coefh", "coefficient"):
             if tag == "coefficient":
                 rd.warn(el, "<coefficient> is the GenCase v4 name of <coefh>; read as <coefh>")
@@ -237,7 +237,11 @@ def read_constantsdef(rd: _Reader, cd_el) -> K.ConstantsDef:
             cd.cflnumber = rd.num(el, minimum=0.0, strict_min=True)
         elif tag == "hswl":
             cd.hswl = auto_value(el, strict=False)
-        elif tag in ("speedsystem", "speedsound", "h", "b", "massbound", "massfluid"):
+        elif tag == "speedsound":
+            # value 0 with auto="false" beside an explicit <b> (mdbc/02): B decides, cs0 = sqrt(γB/ρ0)
+            v = auto_value(el, strict=False)
+            cd.speedsound = None if v == 0 else v
+        elif tag in ("speedsystem", "h", "b", "massbound", "massfluid"):
             setattr(cd, tag, auto_value(el))
     both = [el for el in _elements(cd_el) if el.tag in ("coefh", "coefficient", "hdp")]
     if cd.coefh is not None and cd.hdp is not None:
@@ -600,17 +604,12 @@ class _Geometry:
         label = (el.get("file") or "").strip()
         if re.search(r"[/\\]", label):
             raise self.rd.error(el, f"attribute file='{label}' must be a plain name (it is written in OUT)")
-        reset = self.rd.flag(el, "reset", False)
-        if self.shapes_dir is None:
-            if reset:
-                self.drawing.reset_draw()
-            return None
+        reset = self.rd.flag(el, "reset", False)      # forget the shapes written (the next file starts empty)
+        if self.shapes_dir is not None:
+            self._shapeout(label)
         if reset:
-            try:
-                return self._shapeout(label)
-            finally:
-                self.drawing.reset_draw()
-        return self._shapeout(label)
+            self.drawing._shapes = []
+        return None
 
     def _shapeout(self, label):
         stem = f"{self.name}_{label}" if label else self.name
@@ -711,8 +710,11 @@ def read_floatings(rd: _Reader, fl_el) -> dict[int, object]:
                 if sub.get("value").strip() != "distributed_bodymass":
                     rd.num(sub, minimum=0.0, strict_min=True)
             elif sub.tag in ("linearvel", "angularvel", "linearforce", "angularforce"):
-                for v in _elements(sub, "vel"):
-                    rd.vec(v, ("time", "x", "y", "z"))
+                for v in _elements(sub, "vel"):          # imposed components; 'none' leaves one free
+                    rd.num(v, "time", default=0.0)
+                    for a in "xyz":
+                        if (v.get(a) or "").strip().lower() != "none":
+                            rd.num(v, a, default=0.0)
             elif sub.tag not in ("massbody", "inertiafull"):
                 rd.vec(sub)
         for mk in mks:
@@ -1020,8 +1022,11 @@ def generate(path: str | Path, name: str | None = None, dp: float | None = None,
         if mk in floatings:
             raise rd.error(el, f"mkbound {mk} is both moving (<motion>) and floating (<floatings> line "
                                f"{floatings[mk].sourceline})")
-    for mk, el in floatings.items():
+    for mk, el in list(floatings.items()):
         if mk not in bound_mks:
+            if re.search(r"[-,]", el.get("mkbound")):
+                del floatings[mk]                 # a range may name mks the case does not draw (as in GenCase)
+                continue
             raise rd.error(el, f"no boundary particles with mkbound={mk} to float")
     kinds = {mk: "moving" if mk in motion else "floating" if mk in floatings else "fixed" for mk in bound_mks}
     order, blocks, kind_rank = order_blocks(is_fluid, mkrel, kinds, fluidcount)

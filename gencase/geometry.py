@@ -332,7 +332,8 @@ class Drawing:
 
         ``mask`` lists the faces that are not drawn, by number as in GenCase's examples (``"1 | 2 | 6"``): 1 the
         base polygon, 2 the top polygon, 2+i+1 the side from point i to point i+1 (the last side closes the
-        polygon); numbers beyond the prism's faces are ignored."""
+        polygon); numbers beyond the prism's faces are ignored. With a face hidden the prism is an open surface:
+        drawmode full then draws its visible faces only."""
         pts = np.asarray(points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
             raise GeometryError(f"drawprism needs points of 3 finite numbers, got shape {pts.shape}")
@@ -348,7 +349,10 @@ class Drawing:
             if 1 <= fid <= nfaces:
                 hidden |= 1 << min(fid - 1, 7)
         allowed = 0xFF & ~hidden
-        return self._draw_solid(solid, [0.0], self._mode, allowed)
+        # a prism with hidden faces is an open surface (a flume, a beach): in drawmode full it draws its visible
+        # faces only — the official wave-flume examples rely on it (their fluid lies inside the masked prism)
+        mode = "face" if hidden and self._mode == "full" else self._mode
+        return self._draw_solid(solid, [0.0], mode, allowed)
 
     # ------------------------------------------------------------------------ points, lines, surfaces
     def _world(self, pts) -> np.ndarray:
@@ -530,8 +534,14 @@ class Drawing:
         return DrawResult(total, False)
 
     def reset_draw(self):
-        """``<resetdraw>``: forget the shapes recorded for ``<shapeout>`` (the particles stay)."""
+        """``<resetdraw>``: back to the initial drawing state — the shapes recorded for ``<shapeout>`` are
+        forgotten, ``setactive`` is back to drawing points and shapes, the drawmode to full, the matrix to the
+        identity; the particles and the current mk stay. (The mDBC examples draw their geometry for normals with
+        ``setactive drawpoints=0`` and end that list with ``resetdraw``, then draw the particles.)"""
         self._shapes = []
+        self.draw_points = self.draw_shapes = True
+        self._mode = "full"
+        self._matrix = np.eye(4)
 
     def draw_mesh(self, path, move=(0, 0, 0), rotate=(0, 0, 0), scale=(1, 1, 1), autofill=False, transforms=None):
         """``drawfilestl`` / ``drawfileply`` / ``drawfilevtk``: the mesh put through its own transforms, then the

@@ -50,7 +50,7 @@ def _load_vtk(path: Path):
 
     try:
         data = pyvista.read(str(path))
-        surf = data.extract_surface().triangulate()
+        surf = (data if isinstance(data, pyvista.PolyData) else data.extract_surface()).triangulate()
     except Exception as exc:                     # VTK readers raise many kinds for a corrupt file
         raise GeometryError(f"cannot read VTK file '{path.name}': {exc}") from None
     faces = np.asarray(surf.faces).reshape(-1, 4)[:, 1:] if surf.n_cells else np.zeros((0, 3), dtype=np.int64)

@@ -271,9 +271,10 @@ PARAMETERS = _s(ch={
     "parameter": _s(req=("key", "value")),
     "simulationdomain": _s(ch={"posmin": _DOMAIN_VALUE, "posmax": _DOMAIN_VALUE}),
 }, single=("simulationdomain",))
-_RESOLVED = "this looks like a resolved case (gencase output): give gencase the _Def.xml"
-EXECUTION = _s(ch={"special": SPECIAL, "parameters": PARAMETERS},
-               uns={t: _RESOLVED for t in ("particles", "constants", "motion", "floatings", "simulationdomain")})
+EXECUTION = _s(ch={"special": SPECIAL, "parameters": PARAMETERS,
+                   **{t: _s(free=True, ignored=f"ignored: <{t}> is the output of an earlier GenCase run (an official "
+                                               "example keeps one); gencase computes its own")
+                      for t in ("particles", "constants", "motion", "floatings", "simulationdomain")}})
 
 CASE = _s("app", "date", "name", ch={"casedef": CASEDEF, "execution": EXECUTION}, rch=("casedef", "execution"))
 
@@ -315,6 +316,8 @@ def _validate(el, spec: Spec, src, warn):
     where = dict(file=src, line=el.sourceline, element=el.tag)
     if spec.free:
         _strip_disabled(el, src)
+        if spec.ignored:
+            warn(el, spec.ignored)
         return
     for name in el.attrib:
         if name in spec.attrs or name in COMMON_ATTRS or name.startswith("_"):

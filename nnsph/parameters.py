@@ -33,6 +33,11 @@ PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("SavePosDouble", int, 0, "save positions in double precision (nnsph always does)", "ignored"),
     _P("PosDouble", int, 0, "deprecated name of SavePosDouble", "deprecated"),
     _P("Boundary", int, 1, "boundary method 1:DBC, 2:mDBC"),
+    _P("BoundaryMethod", int, 1, "DualSPHysics v4 name of Boundary (1:DBC; other values: solver/modules.py refuses)",
+       "deprecated"),
+    _P("FlowType", int, 1, "DualSPHysics liquid-gas multiphase 1:single-phase, 2:liquid-gas (solver/modules.py "
+                           "refuses 2)"),
+    _P("MPCoefficient", float, 0.0, "DualSPHysics liquid-gas multiphase coefficient (with FlowType 2)"),
     _P("SlipMode", int, 1, "mDBC slip mode 1:vel=0, 2:no-slip, 3:free-slip"),
     _P("NoPenetration", int, 0, "mDBC no-penetration (v5.4)", "ignored"),
     _P("MDBCCorrector", int, 0, "mDBC in the Symplectic corrector"),
