@@ -484,6 +484,78 @@ class _Geometry:
     def cmd_drawfilevtk(self, el):
         return self.cmd_drawfilestl(el)
 
+    def cmd_drawbathymetry(self, el):
+        """``<drawbathymetry>`` (see :mod:`gencase.bathymetry`)."""
+        from . import bathymetry as B
+        rd = self.rd
+        zp, grid = el.find("zpoints"), el.find("grid")
+        if zp is None or grid is None:
+            raise rd.error(el, "<drawbathymetry> needs <zpoints file> and <grid dp> (a <grid file> is not "
+                               "implemented by nnsph)")
+        for sub in _elements(el):
+            if sub.tag not in ("zpoints", "grid", "savepoints", "savegrid"):
+                raise rd.error(sub, f"unknown element <{sub.tag}> in <drawbathymetry>")
+        fname = zp.get("file")
+        if not fname:
+            raise rd.error(zp, "missing required attribute 'file'")
+        path = (self.casedir / fname).resolve()
+        if not path.is_file():
+            raise rd.error(zp, f"no such bathymetry file '{fname}' (looked for {path})")
+        transforms, sel = [], None
+        for sub in _elements(zp):
+            if sub.tag == "move":
+                transforms.append(("move", rd.vec(sub)))
+            elif sub.tag == "scale":
+                transforms.append(("scale", rd.vec(sub)))
+            elif sub.tag == "rotate":
+                transforms.append(("rotate", rd.vec(sub, ("angx", "angy", "angz"))))
+            elif sub.tag == "selection":
+                sel = (rd.vec(sub.find("point"), ("x", "y")), rd.vec(sub.find("size"), ("x", "y")))
+            else:
+                raise rd.error(sub, f"unknown element <{sub.tag}> in <zpoints>")
+        try:
+            pts = B.transform(B.read_points(path), transforms)
+            if sel is not None:
+                (x0, y0), (sx, sy) = sel
+                keep = (pts[:, 0] >= x0) & (pts[:, 0] <= x0 + sx) & (pts[:, 1] >= y0) & (pts[:, 1] <= y0 + sy)
+                pts = pts[keep]
+                if len(pts) < 3:
+                    raise GeometryError("the <selection> keeps fewer than 3 points")
+            gdp = rd.num(grid, "dp", minimum=0.0, strict_min=True)
+            init = grid.find("initdomain")
+            if init is None:
+                lo, hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
+                origin, size = tuple(lo), tuple(hi - lo)
+            else:
+                origin = rd.vec(init.find("point"), ("x", "y"))
+                size = rd.vec(init.find("size"), ("x", "y"))
+            x, y, z = B.grid_heights(pts, origin, size, gdp)
+            move = (0.0, 0.0, 0.0)
+            for sub in _elements(grid):
+                if sub.tag == "expands":
+                    for side in _elements(sub):
+                        if side.tag not in ("xmin", "xmax", "ymin", "ymax"):
+                            raise rd.error(side, f"unknown side <{side.tag}> (xmin, xmax, ymin, ymax)")
+                        segs = [(rd.num(side, "size"), rd.num(side, "z", default=None))]
+                        if side.get("size2") is not None:
+                            segs.append((rd.num(side, "size2"), rd.num(side, "z2", default=None)))
+                        x, y, z = B.expand(x, y, z, side.tag, gdp, segs)
+                elif sub.tag in ("periodicx", "periodicy"):
+                    ramp = rd.num(sub, "rampwidth", default=0.0, minimum=0.0)
+                    flat = rd.num(sub, "flatwidth", default=0.0, minimum=0.0)
+                    if sub.tag == "periodicy":
+                        z = B.periodic(y, z, 0, ramp, flat)
+                    else:
+                        z = B.periodic(x, z, 1, ramp, flat)
+                elif sub.tag == "finalmove":
+                    move = rd.vec(sub)
+                elif sub.tag != "initdomain":
+                    raise rd.error(sub, f"unknown element <{sub.tag}> in <grid>")
+            tris = B.triangles(x, y, z, move)
+        except GeometryError as exc:
+            raise rd.error(el, str(exc)) from None
+        return self.drawing.draw_triangles(tris)
+
     def cmd_drawbox(self, el):
         bf = el.find("boxfill")
         text = (bf.text or "").strip()
@@ -737,13 +809,16 @@ def mk_list(rd: _Reader, el, attr: str) -> list[int]:
     return list(dict.fromkeys(out))
 
 
-def _clean_copy(el, **attrs):
-    """A deep copy of ``el`` for the resolved case: no comments, no (meaningless) text, ``attrs`` set."""
+def _clean_copy(el, keep_text=False, **attrs):
+    """A deep copy of ``el`` for the resolved case: no comments, no (meaningless) text unless ``keep_text``,
+    ``attrs`` set."""
     new = copy.deepcopy(el)
     for node in list(new.iter(etree.Comment, etree.ProcessingInstruction)):
         node.getparent().remove(node)
     for node in new.iter():
-        node.text = node.tail = None
+        if not keep_text or not (node.text or "").strip():
+            node.text = None
+        node.tail = None
     for k, v in attrs.items():
         new.set(k, str(v))
     return new
@@ -1064,9 +1139,17 @@ def generate(path: str | Path, name: str | None = None, dp: float | None = None,
         for el in dict.fromkeys(floatings[mk] for mk in sorted(floatings)):   # one element may hold an mk range
             fo.append(_clean_copy(el))
         floatings_xml = etree.tostring(fo).decode()
+    modules_xml = None
+    sections = [c for c in _elements(execution.find("special")) if c.tag != "nnphases"] \
+        if execution.find("special") is not None else []
+    if sections:
+        mo = etree.Element("modules")
+        for sec in sections:
+            mo.append(_clean_copy(sec, defline=sec.sourceline, keep_text=True))
+        modules_xml = etree.tostring(mo).decode()
     case = Case(name=name, constants=constants, blocks=blocks, phases=phases, parameters=params,
                 domain_min=dmin, domain_max=dmax, boundcount=boundcount, fluidcount=fluidcount,
-                motion_xml=motion_xml, floatings_xml=floatings_xml,
+                motion_xml=motion_xml, floatings_xml=floatings_xml, modules_xml=modules_xml,
                 casedef_xml=etree.tostring(casedef).decode(), source=src)
     arrays = {"idp": np.arange(len(pos), dtype=np.uint32), "pos": pos, "vel": vel, "rho": rho,
               "mk": mk_abs.astype(np.uint16), "type": TYPE_OF_RANK[kind_rank], "phase": phase, "press": press}

@@ -497,9 +497,11 @@ class Drawing:
 
     def redraw_near(self, target, border, target_mk=None, border_mk=None, times=1, dirs=None):
         """``<redrawnear targettp [targetmk] bordertp [bordermk] [times]>``: the nodes of the target type (and mk)
-        that have a lattice face neighbour (±x, ±y, ±z; ``<dirfilter>`` restricts the directions: ``left`` the
-        neighbour at −x, ``right`` +x, ``front`` −y, ``back`` +y, ``bottom`` −z, ``top`` +z) of the border type
-        take the current mk; repeated ``times`` times (each pass sees the previous one's result).
+        that have a lattice face neighbour (±x, ±y, ±z) of the border type take the current mk; repeated ``times``
+        times (each pass sees the previous one's result). ``<dirfilter>`` names the directions in which the redraw
+        grows from the border: ``bottom`` paints the target nodes below a border node (its neighbour at +z),
+        ``top`` above, ``left``/``right`` towards −x/+x, ``front``/``back`` towards −y/+y (main/18 thickens its
+        bathymetry downwards with ``bottom``).
         [INF: GenCase's neighbourhood is not documented; the face neighbours are the engine's rule everywhere.]"""
         value = self._require_mk()
         names = ("left", "right", "front", "back", "bottom", "top")
@@ -512,9 +514,9 @@ class Drawing:
             tgt = self._kind_mask(code, target, target_mk)
             brd = self._kind_mask(code, border, border_mk)
             near = np.zeros_like(tgt)
-            # array axes (z, y, x); the neighbour at -x of node i is i-1
-            for name, axis, step in (("left", 2, -1), ("right", 2, 1), ("front", 1, -1), ("back", 1, 1),
-                                     ("bottom", 0, -1), ("top", 0, 1)):
+            # array axes (z, y, x); growing towards -x ("left") paints node i when node i+1 is border
+            for name, axis, step in (("left", 2, 1), ("right", 2, -1), ("front", 1, 1), ("back", 1, -1),
+                                     ("bottom", 0, 1), ("top", 0, -1)):
                 if name not in use or code.shape[axis] < 2:
                     continue
                 dst = [slice(None)] * 3

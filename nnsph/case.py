@@ -124,6 +124,7 @@ class Case:
     motion_xml: str | None = None     # serialised <motion>, refs = moving-block indices
     floatings_xml: str | None = None
     casedef_xml: str | None = None    # the user's <casedef>, verbatim (normalised)
+    modules_xml: str | None = None    # <modules> holding the <special> sections of other physics modules, as given
     source: str | None = None         # where it was read from (for error messages)
 
     # -- derived -------------------------------------------------------------------------------------------------
@@ -193,6 +194,9 @@ class Case:
         if self.floatings_xml:
             ex.append(etree.fromstring(self.floatings_xml))
         sp = etree.SubElement(ex, "special")
+        if self.modules_xml:
+            for sec in etree.fromstring(self.modules_xml):
+                sp.append(sec)
         if self.phases:
             nn = etree.SubElement(sp, "nnphases")
             for ph in self.phases:
@@ -312,10 +316,19 @@ def load_case(path: str | Path) -> Case:
     motion = ex.find("motion")
     floatings = ex.find("floatings")
     casedef = root.find("casedef")
+    modules = None
+    sp = ex.find("special")
+    if sp is not None and any(isinstance(c.tag, str) and c.tag != "nnphases" for c in sp):
+        modules = etree.Element("modules")
+        for c in sp:
+            if isinstance(c.tag, str) and c.tag != "nnphases":
+                c.set("line", str(c.sourceline))          # where it is in this file (nnsolve's refusal names it)
+                modules.append(copy.deepcopy(c))
     return Case(name=root.get("name") or path.stem, constants=constants, blocks=blocks, phases=phases,
                 parameters=params, domain_min=dmin, domain_max=dmax,
                 boundcount=int(pe.get("boundcount", 240)), fluidcount=int(pe.get("fluidcount", 10)),
                 motion_xml=etree.tostring(motion).decode() if motion is not None else None,
                 floatings_xml=etree.tostring(floatings).decode() if floatings is not None else None,
                 casedef_xml=etree.tostring(casedef).decode() if casedef is not None else None,
+                modules_xml=etree.tostring(modules).decode() if modules is not None else None,
                 source=src)

@@ -139,6 +139,8 @@ def _err(case: Case, key: str, msg: str) -> CaseError:
 
 def resolve_options(case: Case) -> Options:
     """Check the case's parameters and return the :class:`Options` of the run (CaseError on bad input)."""
+    from .modules import check_modules
+    check_modules(case)                   # the DualSPHysics modules nnsolve lacks: refused here, once
     p = case.param
     warnings: list[str] = []
 
@@ -177,8 +179,12 @@ def resolve_options(case: Case) -> Options:
     vt = choice("ViscoTreatment", {VISC_ARTIFICIAL: "artificial", VISC_MORRIS: "laminar (Morris)",
                                    VISC_STRESS: "SPH stress divergence"})
     if vt == VISC_STRESS and rt != 2:
-        raise _err(case, "ViscoTreatment", "value 3 (SPH stress divergence) needs RheologyTreatment=2 with "
-                                           "<nnphases>")
+        # DualSPHysics v5.4: 3 is "Laminar" (Morris, without SPS); v5.0 NN: 3 is the stress operator of
+        # <nnphases>. A case without RheologyTreatment=2 is a v5.4 case: read as laminar, said in the log.
+        vt = VISC_MORRIS
+        warnings.append("ViscoTreatment=3 without RheologyTreatment=2 is DualSPHysics v5.4's laminar viscosity: "
+                        "run with the laminar (Morris) operator; with RheologyTreatment=2 it is v5.0 NN's SPH "
+                        "stress divergence")
     visco = p("Visco")
     if visco is None:
         if vt == VISC_ARTIFICIAL or rt == 1:

@@ -1,0 +1,77 @@
+"""The DualSPHysics physics modules nnsolve does not simulate, refused in one place at start-up.
+
+gencase reads every section of a DualSPHysics case (wave paddles, inlets/outlets, Chrono, MoorDyn, flexible
+structures, damping zones, gauges, …) and carries it into the resolved case as given (``<execution><special>``,
+``<casedef>``, ``<floatings>``, ``<motion>``), so that the particles of any official example can be generated.
+:func:`check_modules` is called once by :func:`solver.config.resolve_options`: the first module the case needs
+and nnsolve lacks is a :class:`~nnsph.errors.CaseError` of one line naming the module, the resolved case file and
+the line of the section in the ``_Def.xml``. Nothing here changes a run that needs none of them.
+"""
+
+from __future__ import annotations
+
+from lxml import etree
+
+from nnsph.case import Case
+from nnsph.errors import CaseError
+
+#: ``<execution><special>`` sections → the DualSPHysics module they belong to (none is implemented by nnsolve)
+SPECIAL_MODULES = {
+    "wavepaddles": "wave generation (piston/flap paddles)",
+    "mlayerpistons": "multi-layer wave pistons",
+    "relaxationzones": "relaxation zones (wave coupling)",
+    "inout": "inlet/outlet (open) boundaries",
+    "initialize": "initial boundary normals / fields (<initialize>)",
+    "chrono": "Project Chrono coupling (multibody, collisions, links)",
+    "moorings": "MoorDyn mooring lines",
+    "flexstrucs": "flexible structures",
+    "damping": "damping zones",
+    "gauges": "measurement gauges",
+    "accinputs": "external accelerations (<accinputs>)",
+    "savedt": "time-step output (<savedt>)",
+    "timeout": "variable output times (<timeout>)",
+    "shifting": "shifting zones (<shifting>)",
+    "boundextrap": "boundary extrapolation",
+    "bodies": "rigid bodies (<bodies>)",
+    "vres": "variable resolution",
+    "partsout": "excluded-particle output (<partsout>)",
+}
+#: movements whose values come from files (the motion module of nnsolve has only the analytic movements)
+FILE_MOVEMENTS = ("mvfile", "mvrectfile", "mvrotfile", "mvrotadvfile", "mvpathfile")
+
+
+def needed_modules(case: Case) -> list[tuple[str, str, int | None]]:
+    """(element, module, line in the _Def.xml) of every module the case uses that nnsolve lacks, in file order."""
+    out: list[tuple[str, str, int | None]] = []
+    if case.modules_xml:
+        for sec in etree.fromstring(case.modules_xml):
+            if isinstance(sec.tag, str):
+                what = SPECIAL_MODULES.get(sec.tag, f"the <{sec.tag}> module")
+                line = sec.get("defline")
+                out.append((sec.tag, what, int(line) if line and line.isdigit() else None))
+    if case.floatings_xml and len(etree.fromstring(case.floatings_xml)):
+        out.append(("floatings", "floating bodies", None))
+    if case.motion_xml:
+        for el in etree.fromstring(case.motion_xml).iter(*FILE_MOVEMENTS):
+            out.append((el.tag, "motion read from a file", None))
+            break
+    if case.parameters.get("FlowType", 1) != 1:
+        out.append(("parameter", "liquid-gas multiphase flow (FlowType=2)", None))
+    if case.parameters.get("BoundaryMethod", 1) != 1:
+        out.append(("parameter", f"boundary method BoundaryMethod={case.parameters['BoundaryMethod']}", None))
+    return out
+
+
+def check_modules(case: Case) -> None:
+    """Refuse, in one line, the first module the case needs that nnsolve cannot simulate."""
+    needed = needed_modules(case)
+    if not needed:
+        return
+    tag, what, line = needed[0]
+    where = f" (<{tag}> on line {line} of the _Def.xml)" if line else ""
+    more = f"; the case also needs {', '.join(w for _, w, _ in needed[1:])}" if len(needed) > 1 else ""
+    raise CaseError(f"the case needs the DualSPHysics module '{what}'{where}, which nnsolve does not implement"
+                    f"{more}", case.source, None, tag)
+
+
+__all__ = ["SPECIAL_MODULES", "FILE_MOVEMENTS", "needed_modules", "check_modules"]
