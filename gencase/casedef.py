@@ -618,9 +618,19 @@ class _Geometry:
                 if any(v == 0 for v in sc):
                     raise rd.error(sub, "a <drawscale> component is 0")
                 transforms.append(("scale", sc))
-        if rd.flag(el, "advanced", False) or el.find("depth") is not None or rd.flag(el, "reverse", False):
-            raise rd.error(el, "advanced mesh filling (advanced=, reverse=, <depth>) is not implemented by nnsph")
-        return self.drawing.draw_mesh(str(path), transforms=transforms, autofill=rd.flag(el, "autofill", False))
+        advanced = rd.flag(el, "advanced", False)
+        depth = el.find("depth")
+        dmin = dmax = None
+        if depth is not None:
+            if not advanced:
+                raise rd.error(depth, "<depth> needs advanced=\"true\"")
+            dmin = rd.num(depth, "depthmin", default=0.0, minimum=0.0)
+            dmax = rd.num(depth, "depthmax", default=None, minimum=0.0)
+            if dmax is not None and dmax < dmin:
+                raise rd.error(depth, f"depthmax={dmax:g} is below depthmin={dmin:g}")
+        return self.drawing.draw_mesh(str(path), transforms=transforms, autofill=rd.flag(el, "autofill", False),
+                                      advanced=advanced, depthmin=dmin or 0.0, depthmax=dmax,
+                                      reverse=rd.flag(el, "reverse", False))
 
     cmd_drawfileply = cmd_drawfilestl
 

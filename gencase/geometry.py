@@ -545,11 +545,19 @@ class Drawing:
         self._mode = "full"
         self._matrix = np.eye(4)
 
-    def draw_mesh(self, path, move=(0, 0, 0), rotate=(0, 0, 0), scale=(1, 1, 1), autofill=False, transforms=None):
+    def draw_mesh(self, path, move=(0, 0, 0), rotate=(0, 0, 0), scale=(1, 1, 1), autofill=False, transforms=None,
+                  advanced=False, depthmin=0.0, depthmax=None, reverse=False):
         """``drawfilestl`` / ``drawfileply`` / ``drawfilevtk``: the mesh put through its own transforms, then the
         current matrix. ``transforms`` is the list of ``("move"|"rotate"|"scale", xyz)`` in the order of the child
-        elements (the first child acts first, as in GenCase); without it: scale, rotate, move. ``rotate`` turns
-        counter-clockwise (right-hand rule) by angx about x, then angy about y, then angz about z (fixed axes).
+        elements, composed like GenCase's matrix commands: each multiplies on the right, so the child written
+        last acts first (mdbc/09 CaseDuckling writes drawmove, drawscale, drawrotate: the duck is turned, scaled,
+        then moved to the tank centre); without it: scale, rotate, move. ``rotate`` turns counter-clockwise
+        (right-hand rule) by angx about x, then angy about y, then angz about z (fixed axes).
+
+        ``advanced`` (GenCase's advanced filling, ``<depth depthmin depthmax>``, ``reverse``): the nodes inside the
+        closed mesh (outside it with ``reverse``) whose distance to the surface is at least ``depthmin`` and at
+        most ``depthmax`` (when given); no surface band. [INF: GenCase's advanced mode is not documented beyond the
+        template; this is nnsph's reading of it.]
 
         A mesh entirely outside the domain draws nothing (the front end warns).
         The surface nodes (within dp/2 of a triangle) are drawn in drawmode face and full; the interior (inside
@@ -562,21 +570,16 @@ class Drawing:
             path = self.basedir / path
         mesh = meshfill.load_mesh(path)
         if transforms is None:
-            transforms = [("scale", scale), ("rotate", rotate), ("move", move)]
+            transforms = [("move", move), ("rotate", rotate), ("scale", scale)]
         local = np.eye(4)
         for kind, v in transforms:
-            if kind == "move":
-                local = translation(v) @ local
-            elif kind == "scale":
-                local = scaling(v) @ local
-            else:
-                local = euler_ccw(v) @ local
+            local = local @ {"move": translation, "scale": scaling, "rotate": euler_ccw}[kind](v)
         world = self._matrix @ local
         verts = mesh.vertices @ world[:3, :3].T + world[:3, 3]
         tris = verts[mesh.faces]
         mode = self._mode
         closed = bool(mesh.is_watertight)
-        need_inside = mode == "solid" or bool(autofill)
+        need_inside = mode == "solid" or bool(autofill) or bool(advanced)
         if need_inside and not closed:
             why = "autofill" if autofill else "drawmode solid"
             raise GeometryError(f"mesh '{path.name}' is not watertight (closed), but {why} needs its interior; "
@@ -599,7 +602,19 @@ class Drawing:
             if want_inside:
                 inside = meshfill.inside_mask(tris, self.origin, self.dp, lo, hi, self.tol,
                                               winding=bool(mesh.is_winding_consistent))
-        if mode == "solid":
+        if advanced:
+            sel = ~inside if reverse else inside
+            if min(shape) > 0 and depthmin > 0:
+                near = (meshfill.surface_band_2d(meshfill.section_segments(verts, mesh.faces, self.origin[1]),
+                                                 self.origin, self.dp, lo, hi, depthmin) if self.dim == 2 else
+                        meshfill.surface_band(tris, self.origin, self.dp, lo, hi, depthmin))
+                sel &= ~near
+            if min(shape) > 0 and depthmax is not None:
+                far = (meshfill.surface_band_2d(meshfill.section_segments(verts, mesh.faces, self.origin[1]),
+                                                self.origin, self.dp, lo, hi, depthmax) if self.dim == 2 else
+                       meshfill.surface_band(tris, self.origin, self.dp, lo, hi, depthmax))
+                sel &= far
+        elif mode == "solid":
             sel = inside & ~band
         else:
             sel = band | inside if want_surface else inside

@@ -140,9 +140,9 @@ def _err(case: Case, key: str, msg: str) -> CaseError:
 def resolve_options(case: Case) -> Options:
     """Check the case's parameters and return the :class:`Options` of the run (CaseError on bad input)."""
     from .modules import check_modules
-    check_modules(case)                   # the DualSPHysics modules nnsolve lacks: refused here, once
+    module_warnings = check_modules(case)      # the DualSPHysics modules nnsolve lacks: refused here, once
     p = case.param
-    warnings: list[str] = []
+    warnings: list[str] = list(module_warnings)
 
     def choice(key, allowed: dict):
         v = p(key)

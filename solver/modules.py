@@ -36,6 +36,8 @@ SPECIAL_MODULES = {
     "vres": "variable resolution",
     "partsout": "excluded-particle output (<partsout>)",
 }
+#: sections that only add outputs (the run itself is the same without them): nnsolve runs and warns
+OUTPUT_ONLY = ("gauges", "savedt", "partsout")
 #: movements whose values come from files (the motion module of nnsolve has only the analytic movements)
 FILE_MOVEMENTS = ("mvfile", "mvrectfile", "mvrotfile", "mvrotadvfile", "mvpathfile")
 
@@ -45,7 +47,7 @@ def needed_modules(case: Case) -> list[tuple[str, str, int | None]]:
     out: list[tuple[str, str, int | None]] = []
     if case.modules_xml:
         for sec in etree.fromstring(case.modules_xml):
-            if isinstance(sec.tag, str):
+            if isinstance(sec.tag, str) and sec.tag not in OUTPUT_ONLY:
                 what = SPECIAL_MODULES.get(sec.tag, f"the <{sec.tag}> module")
                 line = sec.get("defline")
                 out.append((sec.tag, what, int(line) if line and line.isdigit() else None))
@@ -62,11 +64,20 @@ def needed_modules(case: Case) -> list[tuple[str, str, int | None]]:
     return out
 
 
-def check_modules(case: Case) -> None:
-    """Refuse, in one line, the first module the case needs that nnsolve cannot simulate."""
+def output_only(case: Case) -> list[str]:
+    """Warnings for the sections that only add outputs nnsolve does not write (gauges, savedt, partsout)."""
+    if not case.modules_xml:
+        return []
+    return [f"<{sec.tag}> ({SPECIAL_MODULES[sec.tag]}) is not written by nnsolve; the run is the same without it"
+            for sec in etree.fromstring(case.modules_xml) if isinstance(sec.tag, str) and sec.tag in OUTPUT_ONLY]
+
+
+def check_modules(case: Case) -> list[str]:
+    """Refuse, in one line, the first module the case needs that nnsolve cannot simulate; otherwise return the
+    warnings for the output-only sections."""
     needed = needed_modules(case)
     if not needed:
-        return
+        return output_only(case)
     tag, what, line = needed[0]
     where = f" (<{tag}> on line {line} of the _Def.xml)" if line else ""
     more = f"; the case also needs {', '.join(w for _, w, _ in needed[1:])}" if len(needed) > 1 else ""
@@ -74,4 +85,4 @@ def check_modules(case: Case) -> None:
                     f"{more}", case.source, None, tag)
 
 
-__all__ = ["SPECIAL_MODULES", "FILE_MOVEMENTS", "needed_modules", "check_modules"]
+__all__ = ["SPECIAL_MODULES", "OUTPUT_ONLY", "FILE_MOVEMENTS", "needed_modules", "output_only", "check_modules"]

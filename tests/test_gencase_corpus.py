@@ -1,0 +1,99 @@
+"""The official DualSPHysics example corpus (tests/data/corpus: the 87 ``*_Def.xml`` of the v5.x example tree with
+the meshes and point files they draw) generates unchanged, and nnsolve either accepts each generated case or refuses
+it in one line naming the DualSPHysics module it lacks.
+
+The fast tests generate at a coarse dp (dp × 2, :data:`DP_FACTOR`; the few cases whose thin parts vanish at that dp
+at their own dp); the ``slow`` ones generate at the file's dp and run 10 nnsolve steps.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gencase.casedef import generate, write_outputs
+from nnsph.errors import CaseError, NnsphError
+from solver.config import resolve_options
+from solver.modules import needed_modules
+
+CORPUS = Path(__file__).parent / "data" / "corpus"
+FILES = sorted(CORPUS.rglob("*_Def.xml"))
+DP_FACTOR = 2.0
+#: thin bodies (a 2-dp paddle, the impeller blades) are lost at dp × 2: these generate at their own dp
+OWN_DP = ("CasePelamis_Def.xml", "CaseImpellersNN_Def.xml")
+#: the modules nnsolve lacks, and how many corpus cases need each (README "gencase"); a change here is a change
+#: of the published figure
+EXPECTED_RUNNABLE = 11
+
+
+def _gen(path: Path, factor: float | None = None):
+    warnings: list[str] = []
+    f = factor if factor is not None else (1.0 if path.name in OWN_DP else DP_FACTOR)
+    return generate(path, dp_factor=f, warn=warnings.append), warnings
+
+
+@pytest.fixture(scope="module")
+def generated():
+    out, failures = {}, []
+    for p in FILES:
+        try:
+            out[p] = _gen(p)
+        except NnsphError as exc:
+            failures.append(f"{p.relative_to(CORPUS)}: {exc}")
+    return out, failures
+
+
+def test_corpus_is_complete():
+    assert len(FILES) == 87
+    assert len({p.parent for p in FILES}) == 52
+
+
+def test_every_corpus_case_generates(generated):
+    out, failures = generated
+    assert failures == []
+    assert len(out) == 87
+    for p, (gen, _) in out.items():
+        assert gen.case.np > 0, p
+
+
+def test_nnsolve_accepts_or_refuses_in_one_line(generated):
+    out, _ = generated
+    runnable = []
+    for p, (gen, _) in out.items():
+        needed = needed_modules(gen.case)
+        try:
+            resolve_options(gen.case)
+        except CaseError as exc:
+            msg = str(exc)
+            assert "\n" not in msg
+            assert needed, f"{p.name}: refused without a missing module: {msg}"
+            assert "the DualSPHysics module" in msg and "which nnsolve does not implement" in msg, msg
+            continue
+        assert not needed, p
+        runnable.append(p.name)
+    assert len(runnable) == EXPECTED_RUNNABLE, runnable
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_corpus_case_generates_at_its_own_dp(path, tmp_path):
+    gen, _ = _gen(path, 1.0)
+    write_outputs(gen, tmp_path / gen.case.name)
+    assert (tmp_path / f"{gen.case.name}.npz").is_file()
+
+
+@pytest.mark.slow
+def test_runnable_corpus_cases_run_10_steps(generated, tmp_path):
+    out, _ = generated
+    for p, (gen, _) in out.items():
+        if needed_modules(gen.case):
+            continue
+        base = tmp_path / gen.case.name / gen.case.name
+        write_outputs(gen, base)
+        nnsolve = Path(sys.executable).with_name("nnsolve")
+        r = subprocess.run([str(nnsolve), str(base), str(tmp_path / gen.case.name / "run"),
+                            "--nsteps", "10", "--threads", "2", "--quiet"], capture_output=True, text=True)
+        assert r.returncode == 0, f"{p.name}: {r.stderr[-500:]}"
