@@ -608,7 +608,7 @@ class _Geometry:
         if not path.is_file():
             raise rd.error(el, f"no such mesh file '{el.get('file')}' (looked for {path})")
         transforms = []
-        for sub in _elements(el):                 # in the order of the child elements (the first acts first)
+        for sub in _elements(el):                 # applied scale, rotate, move (Drawing.draw_mesh)
             if sub.tag == "drawmove":
                 transforms.append(("move", rd.vec(sub)))
             elif sub.tag == "drawrotate":

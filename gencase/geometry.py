@@ -548,11 +548,14 @@ class Drawing:
     def draw_mesh(self, path, move=(0, 0, 0), rotate=(0, 0, 0), scale=(1, 1, 1), autofill=False, transforms=None,
                   advanced=False, depthmin=0.0, depthmax=None, reverse=False):
         """``drawfilestl`` / ``drawfileply`` / ``drawfilevtk``: the mesh put through its own transforms, then the
-        current matrix. ``transforms`` is the list of ``("move"|"rotate"|"scale", xyz)`` in the order of the child
-        elements, composed like GenCase's matrix commands: each multiplies on the right, so the child written
-        last acts first (mdbc/09 CaseDuckling writes drawmove, drawscale, drawrotate: the duck is turned, scaled,
-        then moved to the tank centre); without it: scale, rotate, move. ``rotate`` turns counter-clockwise
-        (right-hand rule) by angx about x, then angy about y, then angz about z (fixed axes).
+        current matrix: scaled by ``drawscale``, turned by ``drawrotate``, moved by ``drawmove`` — in that order,
+        whatever the order of the child elements. The corpus settles it: chrono/04 CasePelamis writes drawscale,
+        drawmove (a segment in mm scaled to m, then moved); mdbc/09 CaseDuckling writes drawmove, drawscale,
+        drawrotate (the unit duck scaled, then moved to the tank centre: moving first would put it outside its
+        tank); chrono/09 CaseTurbine writes drawscale, drawrotate, drawmove. ``transforms`` (a list of
+        ``("move"|"rotate"|"scale", xyz)``) may repeat a kind; they are applied scale, rotate, move, each kind in
+        its order. ``rotate`` turns counter-clockwise (right-hand rule) by angx about x, then angy about y, then
+        angz about z (fixed axes).
 
         ``advanced`` (GenCase's advanced filling, ``<depth depthmin depthmax>``, ``reverse``): the nodes inside the
         closed mesh (outside it with ``reverse``) whose distance to the surface is at least ``depthmin`` and at
@@ -570,10 +573,12 @@ class Drawing:
             path = self.basedir / path
         mesh = meshfill.load_mesh(path)
         if transforms is None:
-            transforms = [("move", move), ("rotate", rotate), ("scale", scale)]
+            transforms = [("scale", scale), ("rotate", rotate), ("move", move)]
         local = np.eye(4)
-        for kind, v in transforms:
-            local = local @ {"move": translation, "scale": scaling, "rotate": euler_ccw}[kind](v)
+        for kind in ("scale", "rotate", "move"):
+            for k, v in transforms:
+                if k == kind:
+                    local = {"move": translation, "scale": scaling, "rotate": euler_ccw}[kind](v) @ local
         world = self._matrix @ local
         verts = mesh.vertices @ world[:3, :3].T + world[:3, 3]
         tris = verts[mesh.faces]

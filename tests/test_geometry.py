@@ -420,27 +420,22 @@ def test_stl_transforms_and_basedir(box_stl):
 
 
 def test_drawrotate_counter_clockwise_and_child_order(box_stl):
-    """<drawrotate> is counter-clockwise (right-hand rule) about x, then y, then z; <drawmove>/<drawrotate>/
-    <drawscale> compose in the order of the child elements like GenCase's matrix commands (the last child acts
-    first: CaseDuckling's drawmove, drawscale, drawrotate turns and scales the duck, then moves it)."""
+    """<drawrotate> is counter-clockwise (right-hand rule) about x, then y, then z; <drawscale>, <drawrotate>,
+    <drawmove> act in that order whatever the order of the children (CasePelamis: scale, move; CaseDuckling:
+    move, scale, rotate — both scale first and move last)."""
     from gencase.geometry import euler_ccw
     assert np.allclose(euler_ccw((0, 0, 90))[:3, :3] @ [1, 0, 0], [0, 1, 0])
     assert np.allclose(euler_ccw((90, 0, 0))[:3, :3] @ [0, 1, 0], [0, 0, 1])
     assert np.allclose(euler_ccw((0, 90, 0))[:3, :3] @ [0, 0, 1], [1, 0, 0])
     # x first, then z: (0,1,0) -x90-> (0,0,1) -z90-> (0,0,1); z first would give (-1,0,0)
     assert np.allclose(euler_ccw((90, 0, 90))[:3, :3] @ [0, 1, 0], [0, 0, 1])
-    d = Drawing((-1, -1, -1), (1, 1, 1), DP, 3, basedir=box_stl.parent)
-    d.set_mkbound(0)
-    # children move, rotate: the box is turned first (x ∈ [−0.4, 0], y ∈ [0, 0.5]), then moved by +0.1 in x
-    d.draw_mesh("box.stl", transforms=[("move", (0.1, 0, 0)), ("rotate", (0, 0, 90))])
-    pos = d.particles()[0]
-    assert np.allclose(pos.min(axis=0), [-0.3, 0, 0]) and np.allclose(pos.max(axis=0), [0.1, 0.5, 0.3])
-    # children rotate, move: moved first (x ∈ [0.1, 0.6]), then turned: y ∈ [0.1, 0.6], x ∈ [−0.4, 0]
-    e = Drawing((-1, -1, -1), (1, 1, 1), DP, 3, basedir=box_stl.parent)
-    e.set_mkbound(0)
-    e.draw_mesh("box.stl", transforms=[("rotate", (0, 0, 90)), ("move", (0.1, 0, 0))])
-    pos = e.particles()[0]
-    assert np.allclose(pos.min(axis=0), [-0.4, 0.1, 0]) and np.allclose(pos.max(axis=0), [0, 0.6, 0.3])
+    # either child order: the box is turned first (x ∈ [−0.4, 0], y ∈ [0, 0.5]), then moved by +0.1 in x
+    for order in ([("move", (0.1, 0, 0)), ("rotate", (0, 0, 90))], [("rotate", (0, 0, 90)), ("move", (0.1, 0, 0))]):
+        d = Drawing((-1, -1, -1), (1, 1, 1), DP, 3, basedir=box_stl.parent)
+        d.set_mkbound(0)
+        d.draw_mesh("box.stl", transforms=order)
+        pos = d.particles()[0]
+        assert np.allclose(pos.min(axis=0), [-0.3, 0, 0]) and np.allclose(pos.max(axis=0), [0.1, 0.5, 0.3])
 
 
 def test_icosphere_band_and_inside_against_references(tmp_path):
