@@ -212,7 +212,8 @@ class PolyPrism:
 
     Parts: bit 0 the base polygon, bit 1 the top, bit 2+i the side from p_i to p_i+1 (sides beyond the sixth
     share bit 7). A point is inside when 0 ≤ t ≤ 1 along d and its projection along d onto the base plane lies in
-    the polygon (even–odd rule), both within ``grow``; outside the polygon it carries the bit of its nearest side.
+    the polygon (even–odd rule), both within ``grow``; outside the polygon it carries the bits of its nearest
+    sides (two in a corner region).
     """
 
     def __init__(self, points):
@@ -268,8 +269,7 @@ class PolyPrism:
         f |= ((t * hh) < -g).astype(np.uint8)
         f |= ((t * hh) > hh + g).astype(np.uint8) << np.uint8(1)
         inside = np.zeros(np.shape(x), dtype=bool)
-        best = np.full(np.shape(x), np.inf)
-        bit = np.zeros(np.shape(x), dtype=np.uint8)
+        dists = []
         for i in range(self.n):
             (ax, ay), (bx, by) = self.poly[i], self.poly[(i + 1) % self.n]
             if ay != by:                                     # even-odd crossing of a ray towards +u
@@ -279,12 +279,12 @@ class PolyPrism:
             if ll == 0.0:
                 continue
             s = np.clip(((u - ax) * ex + (v - ay) * ey) / ll, 0.0, 1.0)
-            dist = np.hypot(u - ax - s * ex, v - ay - s * ey)
-            closer = dist < best
-            best = np.where(closer, dist, best)
-            bit = np.where(closer, self.bits[i], bit)
+            dists.append((i, np.hypot(u - ax - s * ex, v - ay - s * ey)))
+        best = np.min([dv for _, dv in dists], axis=0)
         out = ~inside & (best > g)
-        f |= np.where(out, bit, np.uint8(0)).astype(np.uint8)
+        tie = 1e-9 * (1.0 + float(np.max(np.abs(self.poly))))
+        for i, dv in dists:                   # every nearest side (a corner region touches two)
+            f |= np.where(out & (dv <= best + tie), self.bits[i], np.uint8(0)).astype(np.uint8)
         return f
 
     def surface(self, grow: float):

@@ -1,0 +1,334 @@
+"""The GenCase language beyond the drawing basics (issue 15): reader gaps, XML variables and lists, and one test per
+new command stating the expected particle count and its derivation from the lattice rules of
+docs/gencase-geometry.md (nodes pointmin + (i,j,k)·dp, the node at pointmax excluded, shapes closed, face nodes =
+nodes with a lattice neighbour outside).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gencase.casedef import generate
+from gencase.geometry import Drawing, GeometryError
+from gencase.xmlread import parse_text
+from gencase.xmlvars import ExprError, evaluate
+from gencase_cases import FLUID, TANK, case_text, write_case
+from nnsph.errors import CaseError
+
+DP = 0.1
+
+
+def d3(n=12):
+    """3D lattice: nodes -0.2 + i·0.1, i = 0..n-1, on every axis."""
+    return Drawing((-0.2,) * 3, ((n - 2) * DP,) * 3, DP, 3)
+
+
+def d2(n=12):
+    return Drawing((-0.2, 0.0, -0.2), ((n - 2) * DP, 0.0, (n - 2) * DP), DP, 2)
+
+
+def gen(tmp_path, **kw):
+    warnings = []
+    return generate(write_case(tmp_path, **kw), warn=warnings.append), warnings
+
+
+# ------------------------------------------------------------------------------------------------- reader
+def test_comment_before_declaration_and_attributes_without_space():
+    root = parse_text('<!-- Case name: X -->\n<?xml version="1.0" encoding="UTF-8" ?>\n<case>\n'
+                      '<width value="3.55"comment="Width" />\n</case>')
+    assert root[0].attrib == {"value": "3.55", "comment": "Width"}
+    assert root[0].sourceline == 4                      # line numbers are the file's
+
+
+def test_labels_are_accepted(tmp_path):
+    cmds = FLUID.replace('<setmkfluid mk="0" />', '<setmkfluid mk="0" name="Water" cmt="a label" />') + "\n" + \
+        TANK.replace("<drawbox>", '<drawbox objname="Tank" unit_comment="m">')
+    g, _ = gen(tmp_path, commands=cmds)
+    assert g.case.count("fluid") == 9 * 6
+
+
+# ------------------------------------------------------------------------------------------- expressions
+def test_expressions():
+    v = {"Dp": 0.01, "a": 2.0}
+    assert evaluate("-int(0.205/Dp)*Dp-Dp*6", v) == pytest.approx(-0.26)
+    assert evaluate("a^3 + sqrt(4) + max(1, a, 0.5)", v) == pytest.approx(12.0)
+    assert evaluate("(a>1) && !(a==3) || false", v) == 1.0
+    assert evaluate("sindg(90) + pi()", v) == pytest.approx(1 + math.pi)
+    with pytest.raises(ExprError, match="unknown variable 'b'"):
+        evaluate("b+1", v)
+    with pytest.raises(ExprError):
+        evaluate("__import__('os')", v)
+
+
+def test_variables_lists_disabled_keys_and_abort(tmp_path):
+    # a fluid box of xs × zs nodes drawn three times by a list moved by dp each time along x:
+    # the variable xs = 0.2 gives x 0.1..0.3 (3 nodes), zs = #Dp*2 gives z 0.1..0.3 (3 nodes); three copies moved
+    # by 0, 0.1, 0.2 cover x 0.1..0.5: 5 × 3 = 15 particles
+    text = case_text(commands="""
+                    <newvarcte xs="0.2" zs="Dp*2" />
+                    <setmkfluid mk="0" />
+                    <runlist name="Col" times="#1+2" />""")
+    text = text.replace("<mainlist>", """<list name="Col">
+                    <drawbox>
+                        <boxfill>solid</boxfill>
+                        <point x="0.1" y="-1" z="0.1" />
+                        <size x="#xs" y="2" z="#zs" />
+                    </drawbox>
+                    <move x="#Dp" y="0" z="0" />
+                </list>
+                <mainlist>""")
+    text = text.replace('<parameter key="TimeOut" value="0.1" />',
+                        '<parameter key="TimeOut" value="0.1" />\n<parameter key="#Shiftng" value="3" />')
+    p = tmp_path / "V_Def.xml"
+    p.write_text(text)
+    g = generate(p)
+    assert g.case.count("fluid") == 15
+    assert "Shiftng" not in g.case.parameters and "#Shiftng" not in g.case.parameters
+    p.write_text(text.replace('<newvarcte xs="0.2" zs="Dp*2" />',
+                              '<newvarcte xs="0.2" zs="Dp*2" />\n<abort if="xs&gt;0.1" text="xs too big" />'))
+    with pytest.raises(CaseError, match="<abort>: xs too big"):
+        generate(p)
+
+
+def test_pointref_shifts_the_lattice(tmp_path):
+    # pointmin x = -0.1 with pointref x = 0.05: the lattice passes through 0.05 → first node at -0.05
+    text = case_text().replace('<pointmin x="-0.1"', '<pointref x="0.05" y="0" z="0" />\n<pointmin x="-0.1"')
+    p = tmp_path / "R_Def.xml"
+    p.write_text(text)
+    g = generate(p)
+    x = np.unique(np.round(g.arrays["pos"][:, 0], 9))
+    assert np.allclose((x - 0.05) / DP, np.round((x - 0.05) / DP))
+    assert x.min() == pytest.approx(-0.05 + DP)            # the tank wall at x = 0 is drawn on x = 0.05 - 0.1·k
+
+
+# --------------------------------------------------------------------------------------------- commands
+def test_box_exclusion_all_but_top():
+    d = d3()
+    d.set_mkbound(0)
+    # box 0..0.5 × 0..0.4 × 0..0.3: 6 × 5 × 4 nodes; its shell minus the top face's interior-less layer:
+    # all faces = 120 − 4·3·2 = 96 shell nodes; without the top: the top layer keeps only its rim nodes that
+    # belong to the side faces: 96 − (6·5 − 2·6 − 2·5 + 4) = 96 − 12 = 84
+    n = d.draw_box((0, 0, 0), (0.5, 0.4, 0.3), boxfill={"bottom", "left", "right", "front", "back"}).nodes
+    assert n == 84
+
+
+def test_drawprism_polygon_base_non_convex():
+    d = d3(14)
+    d.set_mkbound(0)
+    # an L-shaped polygon in x-z (x 0..0.4 with z 0..0.1, plus x 0..0.1 with z up to 0.4) extruded y 0..0.2:
+    # lattice nodes per y layer: 5 × 2 (foot) + 2 × 3 (stem above z = 0.1) = 16; three y layers → 48
+    base = [(0, 0, 0), (0.4, 0, 0), (0.4, 0, 0.1), (0.1, 0, 0.1), (0.1, 0, 0.4), (0, 0, 0.4)]
+    top = [(x, 0.2, z) for x, _, z in base]
+    assert d.draw_prism(base + top).nodes == 48
+    # repeated points (a zero-length side) are allowed: the triangle (0,0)-(0.4,0)-(0,0.4) twice with a
+    # duplicate: i + k <= 4 → 15 nodes per layer, 3 layers
+    d = d3(14)
+    d.set_mkbound(0)
+    tri = [(0, 0, 0), (0.4, 0, 0), (0, 0, 0.4), (0, 0, 0.4)]
+    assert d.draw_prism(tri + [(x, 0.2, z) for x, _, z in tri]).nodes == 45
+
+
+def test_drawprism_with_hidden_faces_is_an_open_surface():
+    d = d2()
+    d.set_mkbound(0)
+    # the flume of main/16: polygon (0,0.4) (0,0) (0.8,0) (0.8,0.4) extruded along y; mask 1|2 hides the y
+    # polygons (absent in 2D), 3 the side x=0 (p0p1), 6 the top (p3p0). Drawn: bottom z=0 x 0..0.8 (9 nodes, the
+    # corner (0,0) with it: it borders the visible bottom too) and the side x=0.8 (p2p3) z 0.1..0.4 (4 more): 13
+    # — not the 9 × 5 = 45 of the full prism
+    pts = [(0, -1, 0.4), (0, -1, 0), (0.8, -1, 0), (0.8, -1, 0.4)]
+    r = d.draw_prism(pts + [(x, 1, z) for x, _, z in pts], mask="1 | 2 | 3 | 6")
+    assert r.nodes == 13
+    d = d2()
+    d.set_mkbound(0)
+    assert d.draw_prism(pts + [(x, 1, z) for x, _, z in pts]).nodes == 45
+
+
+def test_drawline_and_drawpoint():
+    d = d3()
+    d.set_mkbound(0)
+    # along x from 0 to 0.5: the nodes x = 0 … 0.5 → 6; the diagonal (0,0,0)-(0.5,0,0.5) passes through the
+    # nodes (i, 0, i) → 6 more
+    assert d.draw_line([(0, 0, 0), (0.5, 0, 0)]).nodes == 6
+    assert d.draw_line([(0, 0.3, 0), (0.5, 0.3, 0.5)]).nodes == 6
+    assert d.draw_point((0.26, 0.31, 0.04)).nodes == 1        # the nearest node (0.3, 0.3, 0)
+    pos = d.particles()[0]
+    assert len(pos) == 13
+    assert np.any(np.all(np.isclose(pos, [0.3, 0.3, 0.0]), axis=1))
+
+
+def test_drawquadri_and_extrude():
+    d = d3()
+    d.set_mkbound(0)
+    # the square z = 0.3 over 0..0.5 × 0..0.4: the 6 × 5 nodes on the plane (the next planes are dp away > dp/2)
+    a, b, c, e = (0, 0, 0.3), (0.5, 0, 0.3), (0.5, 0.4, 0.3), (0, 0.4, 0.3)
+    assert d.draw_triangles([[a, b, c], [a, c, e]]).nodes == 30
+    d = d3()
+    d.set_mkbound(0)
+    # the polyline (0,·,0)-(0.5,·,0) swept by (0, 0.4, 0): the same 30 nodes; layers 0,-1: n = seg × e = +z,
+    # -1 moves the surface to z = -0.1: 60
+    assert d.draw_extrude([(0, 0, 0), (0.5, 0, 0)], (0, 0.4, 0), layers="0,-1").nodes == 60
+    zs = np.unique(np.round(d.particles()[0][:, 2], 9))
+    assert np.allclose(zs, [-0.1, 0.0])
+
+
+def test_redraw_and_redrawnear():
+    d = d3()
+    d.set_mkbound(0)
+    d.draw_point((0.4, 0.4, 0.4))
+    d.set_mkbound(1)
+    # one boundary node in void; twice "void next to bound": pass 1 its 6 face neighbours, pass 2 the rest of
+    # the octahedron |i|+|j|+|k| <= 2 (25 nodes): 18 more → 24 redrawn
+    assert d.redraw_near("void", "bound", times=2).nodes == 24
+    assert d.counts() == {("bound", 0): 1, ("bound", 1): 24}
+    d.set_mkbound(2)
+    assert d.redraw("bound", 1).nodes == 24
+    assert d.counts() == {("bound", 0): 1, ("bound", 2): 24}
+    e = d3()
+    e.set_mkbound(0)
+    e.draw_point((0.4, 0.4, 0.4))
+    # growing downwards only (dirfilter bottom), 3 times: the 3 nodes below
+    assert e.redraw_near("void", "bound", times=3, dirs="bottom").nodes == 3
+
+
+def test_fillvoidpoint_fillbox_mkbound_setactive_resetdraw():
+    d = d2()
+    d.set_mkbound(0)
+    d.draw_box((0, 0, 0), (0.6, 0, 0.6), boxfill="all")        # a closed 7 × 7 square outline: 24 nodes
+    d.set_mkbound(5)
+    d.draw_box((0.3, 0, 0.1), (0, 0, 0.4), boxfill="solid")   # an inner wall x = 0.3, z 0.1..0.5 (5 nodes)
+    d.set_mkfluid(0)
+    # the void inside the outline left of the inner wall: x 0.1..0.2, z 0.1..0.5 → 10 nodes
+    assert d.fill_void_point((0.1, 0, 0.1)).nodes == 10
+    e = d2()
+    e.set_mkbound(0)
+    e.draw_box((0, 0, 0), (0.6, 0, 0.6), boxfill="all")
+    e.set_mkbound(5)
+    e.draw_box((0.3, 0, 0.1), (0, 0, 0.4), boxfill="solid")
+    e.set_mkfluid(0)
+    # fillbox mkbound=0: only mkbound 0 is a barrier; the flood passes the inner wall: 5 × 5 − 5 = 20 nodes
+    assert e.fill_box((0.1, 0, 0.1), {"void"}, (-0.05, 0, -0.05), (0.7, 0, 0.7), border_mk=0).nodes == 20
+    f = d2()
+    f.set_mkbound(0)
+    f.draw_points = False                                     # <setactive drawpoints="0">
+    assert f.draw_box((0, 0, 0), (0.6, 0, 0.6), boxfill="all").nodes == 24
+    assert f.counts() == {}
+    f.reset_draw()                                            # back to drawing points
+    assert f.draw_points and f.draw_box((0, 0, 0), (0.6, 0, 0.6), boxfill="all").nodes == 24
+    assert f.counts() == {("bound", 0): 24}
+
+
+def test_mesh_outside_the_domain_draws_nothing(tmp_path):
+    import trimesh
+    path = tmp_path / "far.stl"
+    trimesh.creation.box(bounds=[[5, 5, 5], [6, 6, 6]]).export(path)
+    d = d3()
+    d.set_mkbound(0)
+    r = d.draw_mesh(path)
+    assert r.nodes == 0 and r.clipped
+
+
+def test_drawfilevtk_equals_drawbox(tmp_path):
+    import pyvista
+    path = tmp_path / "box.vtk"
+    pyvista.Box(bounds=(0, 0.5, 0, 0.4, 0, 0.3)).save(path)
+    a, b = d3(), d3()
+    a.set_mkbound(0)
+    b.set_mkbound(0)
+    assert a.draw_mesh(path).nodes == b.draw_box((0, 0, 0), (0.5, 0.4, 0.3)).nodes == 6 * 5 * 4
+
+
+def test_advanced_mesh_fill_keeps_inside_nodes(tmp_path):
+    import trimesh
+    path = tmp_path / "box.stl"
+    trimesh.creation.box(bounds=[[0.05, 0.05, 0.05], [0.55, 0.45, 0.35]]).export(path)
+    d = d3()
+    d.set_mkbound(0)
+    # nodes strictly inside x 0.05..0.55 (0.1..0.5: 5), y (0.1..0.4: 4), z (0.1..0.3: 3) → 60; the surface band
+    # (which would add the nodes 0.05 away outside) is not drawn
+    assert d.draw_mesh(path, advanced=True).nodes == 60
+    e = d3()
+    e.set_mkbound(0)
+    # depthmin 0.06: nodes at least 0.06 from the surface: x 0.2..0.4 (3), y 0.2..0.3 (2), z 0.2 (1) → 6
+    assert e.draw_mesh(path, advanced=True, depthmin=0.06).nodes == 6
+
+
+def test_drawbathymetry_flat_grid(tmp_path):
+    # points of a plane z = 0.3 (scaled by 2 from 0.15); grid dp 0.1 over x 0..0.6, y 0..0.4; the surface holds
+    # the lattice nodes of the plane z = 0.3 over that grid: 7 × 5 = 35
+    pts = tmp_path / "b.xyz"
+    pts.write_text("\n".join(f"{x} {y} 0.15" for x in (-0.5, 1.5) for y in (-0.5, 1.5)))
+    cmds = """
+                    <setmkbound mk="0" />
+                    <drawbathymetry>
+                        <zpoints file="b.xyz">
+                            <scale x="1" y="1" z="2" />
+                        </zpoints>
+                        <grid dp="0.1">
+                            <initdomain>
+                                <point x="0" y="0" />
+                                <size x="0.6" y="0.4" />
+                            </initdomain>
+                        </grid>
+                    </drawbathymetry>
+                    <setmkfluid mk="0" />
+                    <drawbox><boxfill>solid</boxfill><point x="0.9" y="0.9" z="0.9" /><size x="0" y="0" z="0" /></drawbox>"""
+    consts = '<gravity x="0" y="0" z="-9.81" />\n<rhop0 value="1000" />\n<speedsound value="20" auto="false" />'
+    g, _ = gen(tmp_path, commands=cmds, ymin=-0.1, ymax=1.1, constants=consts)
+    assert g.case.count("fixed") == 35
+
+
+def test_floating_mk_range_and_relativeweight(tmp_path):
+    cmds = FLUID + "\n" + TANK + """
+                    <setmkbound mk="3" />
+                    <drawbox><boxfill>solid</boxfill><point x="0.4" y="-1" z="0.7" /><size x="0.1" y="2" z="0.1" /></drawbox>"""
+    extra = '<floatings><floating mkbound="2-4" relativeweight="0.5" /></floatings>'
+    g, _ = gen(tmp_path, commands=cmds, casedef_extra=extra)
+    assert g.case.count("floating") == 4                       # 2 × 2 nodes of mkbound 3; 2 and 4 are absent
+
+
+def test_case_without_fluid_generates(tmp_path):
+    consts = '<gravity x="0" y="0" z="-9.81" />\n<rhop0 value="1000" />\n<speedsound value="20" auto="false" />'
+    g, warnings = gen(tmp_path, commands=TANK, constants=consts, phases="",
+                      parameters='<parameter key="Visco" value="0.01" /><parameter key="TimeMax" value="1" />'
+                                 '<parameter key="TimeOut" value="0.1" />')
+    assert g.case.count("fluid") == 0 and g.case.np > 0
+    assert any("without fluid particles" in w for w in warnings)
+
+
+def test_modules_are_carried_and_refused_in_one_line(tmp_path):
+    from nnsph.case import load_case
+    from gencase.casedef import write_outputs
+    from solver.config import resolve_options
+
+    text = case_text().replace("<nnphases>", '<wavepaddles><piston><mkbound value="0" /></piston></wavepaddles>'
+                                             "\n<nnphases>")
+    p = tmp_path / "M_Def.xml"
+    p.write_text(text)
+    g = generate(p)
+    write_outputs(g, tmp_path / "out" / "M")
+    case = load_case(tmp_path / "out" / "M.xml")
+    assert "<piston>" in case.modules_xml
+    with pytest.raises(CaseError) as err:
+        resolve_options(case)
+    msg = str(err.value)
+    assert "\n" not in msg and "wave generation" in msg and "which nnsolve does not implement" in msg
+    line = text.count("\n", 0, text.index("<wavepaddles>")) + 1
+    assert f"line {line} of the _Def.xml" in msg
+
+
+def test_viscotreatment_3_is_laminar_without_rheologytreatment_2(tmp_path):
+    from solver.config import VISC_MORRIS, VISC_STRESS, resolve_options
+
+    params = ('<parameter key="ViscoTreatment" value="3" /><parameter key="Visco" value="1e-6" />'
+              '<parameter key="TimeMax" value="1" /><parameter key="TimeOut" value="0.1" />')
+    g, _ = gen(tmp_path, parameters=params)
+    opts = resolve_options(g.case)
+    assert opts.visco_treatment == VISC_MORRIS
+    assert any("v5.4's laminar" in w for w in opts.warnings)
+    g2, _ = gen(tmp_path, parameters=params.replace('<parameter key="Visco"',
+                                                    '<parameter key="RheologyTreatment" value="2" />'
+                                                    '<parameter key="Visco"'))
+    assert resolve_options(g2.case).visco_treatment == VISC_STRESS
