@@ -204,9 +204,7 @@ INITIALS = _s(ch={
                           ignored=_DENSITY_IGNORED),
     "densitydepth": _s("mkfluid", ch={"posswl": VEC, "gravity": VEC, "rhop0": VALUE, "gamma": VALUE, "b": VALUE},
                        ignored=_DENSITY_IGNORED),
-    "moverandom": _s("mkfluid", "mkbound", ch={"seed": VALUE, "dpfactor": _s("v", "value"),
-                                                "range": _s("x", "y", "z", "v", "value")}, single=None),
-}, single=(), uns={t: NOT_IMPL for t in ("velwave", "velmesh", "densitymesh", "move", "rotateaxis")})
+}, single=(), uns={t: NOT_IMPL for t in ("velwave", "velmesh", "densitymesh", "move", "moverandom", "rotateaxis")})
 
 # -- <motion> ----------------------------------------------------------------------------------------------------
 def _mv(*attrs, ch=None, rch=()):
