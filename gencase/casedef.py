@@ -628,9 +628,12 @@ class _Geometry:
             dmax = rd.num(depth, "depthmax", default=None, minimum=0.0)
             if dmax is not None and dmax < dmin:
                 raise rd.error(depth, f"depthmax={dmax:g} is below depthmin={dmin:g}")
-        return self.drawing.draw_mesh(str(path), transforms=transforms, autofill=rd.flag(el, "autofill", False),
-                                      advanced=advanced, depthmin=dmin or 0.0, depthmax=dmax,
-                                      reverse=rd.flag(el, "reverse", False))
+        res = self.drawing.draw_mesh(str(path), transforms=transforms, autofill=rd.flag(el, "autofill", False),
+                                     advanced=advanced, depthmin=dmin or 0.0, depthmax=dmax,
+                                     reverse=rd.flag(el, "reverse", False))
+        if self.drawing.note:
+            rd.warn(el, self.drawing.note)
+        return res
 
     cmd_drawfileply = cmd_drawfilestl
 

@@ -238,6 +238,7 @@ class Drawing:
         self._matrix = np.eye(4)
         self._stack: list[np.ndarray] = []
         self._shapes: list[_Shape] = []
+        self.note: str | None = None      # what the last draw_mesh did differently (the front end warns)
         self.draw_points = True           # <setactive drawpoints>: draws write lattice nodes
         self.draw_shapes = True           # <setactive drawshapes>: draws are recorded for <shapeout>
 
@@ -584,11 +585,17 @@ class Drawing:
         tris = verts[mesh.faces]
         mode = self._mode
         closed = bool(mesh.is_watertight)
-        need_inside = mode == "solid" or bool(autofill) or bool(advanced)
-        if need_inside and not closed:
-            why = "autofill" if autofill else "drawmode solid"
+        self.note = None
+        if (autofill or advanced) and not closed:
+            why = "advanced" if advanced else "autofill"
             raise GeometryError(f"mesh '{path.name}' is not watertight (closed), but {why} needs its interior; "
                                 f"close the mesh or draw its surface with drawmode face")
+        if mode == "solid" and not closed:
+            # an open surface has no interior: in drawmode solid it is drawn as its surface (a slope, a plate)
+            mode = "face"
+            self.note = (f"mesh '{path.name}' is open (not watertight): it has no interior, drawmode solid draws "
+                         "its surface")
+        need_inside = mode == "solid" or bool(autofill) or bool(advanced)
         want_inside = need_inside or (mode == "full" and closed)
         want_surface = mode in ("full", "face")
 

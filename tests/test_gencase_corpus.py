@@ -79,10 +79,10 @@ def test_nnsolve_accepts_or_refuses_in_one_line(generated):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
-def test_corpus_case_generates_at_its_own_dp(path, tmp_path):
+def test_corpus_case_generates_at_its_own_dp(path):
+    """At the file's own dp (up to 10 M particles: main/18 CaseBathymetryWalls; nothing is written)."""
     gen, _ = _gen(path, 1.0)
-    write_outputs(gen, tmp_path / gen.case.name)
-    assert (tmp_path / f"{gen.case.name}.npz").is_file()
+    assert gen.case.np > 0
 
 
 @pytest.mark.slow

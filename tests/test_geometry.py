@@ -469,9 +469,13 @@ def test_stl_errors_and_open_mesh(tmp_path):
     open_box = trimesh.Trimesh(box.vertices, box.faces[:-2])       # one face missing
     path = tmp_path / "open.stl"
     open_box.export(path)
-    d.set_drawmode("solid")
-    with pytest.raises(GeometryError, match="open.stl.*watertight"):
-        d.draw_mesh(path)
+    d.set_drawmode("solid")                  # an open mesh has no interior: drawmode solid draws its surface
+    n_solid = d.draw_mesh(path).nodes
+    assert d.note and "open" in d.note
+    e = drawing3d()
+    e.set_mkbound(0)
+    e.set_drawmode("face")
+    assert e.draw_mesh(path).nodes == n_solid > 0 and e.note is None
     d.set_drawmode("face")
     with pytest.raises(GeometryError, match="watertight"):
         d.draw_mesh(path, autofill=True)
