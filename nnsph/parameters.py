@@ -3,9 +3,9 @@
 :func:`solver.config.resolve_options` (the values of a run).
 
 Each key has a type, a default (``None`` = no default / optional), a description, a status, and what values it
-admits: ``choices`` (allowed value → name, the names used in the log and in error messages), ``unsupported``
-(values DualSPHysics accepts that nnsph refuses, with the reason), and ``range`` for a number (every number must
-also be finite):
+admits: ``choices`` (allowed value → name, the names used in the log and in error messages) and ``range`` for a
+number (every number must also be finite). A value DualSPHysics accepts for a module nnsolve lacks (``Boundary=2``,
+mDBC) is a valid choice here, so that gencase generates the case; :mod:`solver.modules` refuses it at start-up:
 
 - ``">0"``, ``">=0"``, ``">=1"``: the bound; ``"[0,1]"``: a fraction; ``None``: any finite number.
 
@@ -38,7 +38,6 @@ class Param:
     status: str = "used"  # used | ignored | deprecated | nnsph
     range: str | None = None           # ">0" | ">=0" | ">=1" | "[0,1]" | None (any finite number)
     choices: dict | None = None        # allowed value -> name
-    unsupported: dict | None = None    # DualSPHysics values nnsph refuses -> why
     words: dict | None = None          # command-line spellings -> value (e.g. --shifting nobound)
 
     @property
@@ -53,9 +52,6 @@ class Param:
                 return f"value {val!r} is not {self.type.__name__}"
             if not math.isfinite(val):
                 return f"value {val} is not a finite number"
-            if self.unsupported and val in self.unsupported:
-                return f"value {_fmt(val)} ({self.unsupported[val]}) is not supported by nnsph; allowed: " \
-                       + self.allowed()
             if self.choices is not None and val not in self.choices:
                 return f"value {_fmt(val)} is not one of {self.allowed()}"
             bad = {">0": not val > 0, ">=0": not val >= 0, ">=1": not val >= 1,
@@ -95,15 +91,20 @@ _P = Param
 PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("SavePosDouble", int, 0, "save positions in double precision (nnsph always does)", "ignored", choices=_OFF_ON),
     _P("PosDouble", int, 0, "deprecated name of SavePosDouble", "deprecated", choices=_OFF_ON),
-    _P("Boundary", int, 1, "boundary method", choices={1: "DBC"},
-       unsupported={2: "mDBC: not implemented in nnsolve"}),
+    _P("Boundary", int, 1, "boundary method (nnsolve refuses mDBC: solver/modules.py)",
+       choices={1: "DBC", 2: "mDBC"}),
+    _P("BoundaryMethod", int, 1, "DualSPHysics v4 name of Boundary (nnsolve refuses other values than 1: "
+                                 "solver/modules.py)", "deprecated", choices={1: "DBC", 2: "mDBC"}),
+    _P("FlowType", int, 1, "DualSPHysics liquid-gas multiphase (nnsolve refuses 2: solver/modules.py)",
+       choices={1: "single-phase", 2: "liquid-gas"}),
+    _P("MPCoefficient", float, 0.0, "DualSPHysics liquid-gas multiphase coefficient (with FlowType 2)", "ignored"),
     _P("SlipMode", int, 1, "mDBC slip mode (nnsolve has no mDBC)", "ignored",
        choices={1: "vel=0", 2: "no-slip", 3: "free-slip"}),
     _P("NoPenetration", int, 0, "mDBC no-penetration (v5.4)", "ignored", choices=_OFF_ON),
     _P("MDBCCorrector", int, 0, "mDBC in the Symplectic corrector (nnsolve has no mDBC)", "ignored", choices=_OFF_ON),
     _P("MDBCFastSingle", int, 1, "mDBC single-precision fast path", "ignored", choices=_OFF_ON),
     _P("StepAlgorithm", int, 1, "time integrator", choices={1: "Verlet", 2: "Symplectic"}),
-    _P("VerletSteps", int, 40, "Verlet: an Euler step every N steps", range=">=1"),
+    _P("VerletSteps", int, 40, "Verlet: an Euler step every N steps (0: every step)", range=">=0"),
     _P("Kernel", int, 2, "kernel", choices={1: "cubic spline", 2: "Wendland C2"}),
     _P("ViscoTreatment", int, 1, "viscous operator",
        choices=VISCO_TREATMENTS),

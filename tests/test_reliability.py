@@ -213,7 +213,7 @@ def test_lock_refuses_a_second_nnsolve_and_takes_over_a_stale_one(tmp_path):
     (["--tmax", "-1"], "must be > 0"), (["--set", "DtFixed=inf"], "not a finite number"),
     (["--set", "Visco=inf"], "Visco"), (["--threads", "0"], "--threads 0"), (["--nsteps", "-1"], "--nsteps -1"),
     (["--set", "PartsOutMax=-1"], "between 0 and 1"), (["--set", "Boundary=2"], "mDBC"),
-    (["--set", "VerletSteps=0"], ">= 1"), (["--shift-tfs", "-1"], "ShiftTFS"),
+    (["--set", "VerletSteps=-1"], ">= 0"), (["--shift-tfs", "-1"], "ShiftTFS"),
 ])
 def test_numbers_refused_where_they_enter(tmp_path, args, text):
     base = _tank(tmp_path)
@@ -239,8 +239,10 @@ def test_gencase_parameter_checks_and_memory_refusal(tmp_path, monkeypatch):
     bad.write_text(src.replace('<parameter key="Boundary" value="1"', '<parameter key="Boundary" value="2"')
                    if 'key="Boundary"' in src else
                    src.replace("<parameters>", '<parameters><parameter key="Boundary" value="2" />', 1))
-    _one_line_error(CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"]),
-                    "mDBC", "Bad_Def.xml:")
+    # Boundary=2 (mDBC): gencase generates the particles (the corpus has such cases); nnsolve refuses, in one line
+    assert CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "m" / "b"), "-q"]).exit_code == 0
+    _one_line_error(CliRunner().invoke(nnsolve_main, [str(tmp_path / "m" / "b"), str(tmp_path / "m" / "r"), "-q"]),
+                    "mDBC")
     # a lattice far beyond any memory: refused at once, naming the count and the bytes
     _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "o" / "p"), "-q",
                                                       "--dp", "1e-300"]), "nodes")
@@ -285,7 +287,7 @@ def test_every_used_key_is_read_by_resolve_options(monkeypatch):
 def test_table_checks():
     assert P.convert("TimeMax", "0.5") == 0.5
     for key, raw, text in [("TimeMax", "nan", "finite"), ("TimeMax", "0", "> 0"), ("Kernel", "3", "not one of"),
-                           ("Boundary", "2", "not supported"), ("MinFluidStop", "1.5", "between 0 and 1"),
+                           ("Boundary", "3", "not one of"), ("MinFluidStop", "1.5", "between 0 and 1"),
                            ("ViscousAveraging", "median", "not one of"), ("VerletSteps", "1.5", "not int")]:
         with pytest.raises(CaseError, match=text):
             P.convert(key, raw, where="--set")
