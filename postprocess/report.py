@@ -561,7 +561,7 @@ def fig_compare_history(hist: dict | None, ref: dict | None, kind: str) -> str |
     The shaded band is the window of the max-error metric, t ∈ [0.01, 1] s."""
     if not hist or "uc_sph" not in hist or not len(hist["uc_sph"]):
         return None
-    from .compare import STARTUP_WINDOW
+    from .benchmarks.lapillonne import STARTUP_WINDOW
 
     fig = _figure(9.0, 3.6)
     ax, ax2 = fig.subplots(1, 2)
@@ -664,7 +664,7 @@ def render_errors(errors: dict) -> str:
     if header:
         out.append(_kv(header))
     if checks:
-        out.append("<h3>Checks against the acceptance thresholds (validation.md §3, “good”)</h3>")
+        out.append("<h3>Checks against the acceptance thresholds (docs/references.md §3, “good”)</h3>")
         out.append(_table(["metric", "value", "unit", "threshold", "status"],
                           [[c.get("metric"), c.get("value"), c.get("unit") or "", c.get("threshold"),
                             _status(c.get("pass"))] for c in checks]))

@@ -12,7 +12,7 @@ without its own file uses its base case's): what the pipeline compares and with 
       "nnsolve": ["--threads", "2"],               # extra nnsolve options, optional
       "validation": true,                          # a row of make validate (default true)
       "quick": true,                               # also in make validate-quick (its Coarse variant if any)
-      "metrics": [                                 # the rows: thresholds of validation.md §3
+      "metrics": [                                 # the rows: docs/references.md thresholds
         {"name": "steady rel. L2", "key": "rel_l2", "good": 0.02, "ambitious": 0.005},
         {"name": "transient rel. L2 (Part 10)", "key": "rel_l2", "part": 10, "good": 0.03, "ambitious": 0.01}
       ]
@@ -23,28 +23,12 @@ metric of the other checks (below); a metric with ``part`` is compared at that p
 ``DIROUT/compare_part<N>/``), the others at the last part (``DIROUT/compare/``, the case report's). A value passes
 when |value| ≤ the threshold (``"bool": true``: when it is true).
 
-**Other checks** (on the run's snapshots; no analytic kind):
-
-- ``hydrostatic``: ``p_error`` = max over the fluid of |p − ρ_k g (H − z)| / (ρ_k g H) at the last part,
-  H = the initial top fluid row + dp/2; ``speed`` = max |v| / sqrt(g H).
-- ``dambreak``: ``front_error`` = max over the Koshizuka & Oka (1996) points (``t ≤ t_max``, default 0.70 s: the
-  last point lies beyond the 4 m tank) of |x_f − x_data| / x_data, x_f(t) = the largest fluid x + dp/2 measured
-  from the column's back wall (the initial smallest fluid x − dp/2, midway between the boundary row and the first
-  fluid row), linear between parts; ``below_ritter`` = x_f(t) < L + 2 sqrt(g·2L)·t at every part (t > 0).
-  Diagnostics of the experiment's time origin (:func:`dambreak_front_errors`): ``front_speed_error`` (least-squares
-  front speed over the data points with t ≥ 0.26 s against the data's), ``front_error_release_corrected`` (the
-  same max error with the simulated time shifted by the gate-release delay ΔT = 0.175 of the experiment, in
-  T = t·sqrt(2g/L)) and ``front_lead_time`` (the mean lead over t ≥ 0.26 s divided by the data's front speed).
-- ``lock-exchange``: ``light_front_error`` = |U − U_light| / U_light, U the least-squares slope of the light-front
-  position over ``t_fit`` = [0.5 s, TimeMax] (validation.md §1(f): the constant-speed phase), the front = the third
-  smallest x of the light phase (stray particles ignored), U_light = ½ sqrt(g (ρh − ρl) H / ρh) from
-  ``lock_exchange_front_speeds_rho1200_1000.csv`` (row H).
-- ``slump``: the Bingham slump against Liu & Mei (1989) (validation.md §1(h), :func:`slump_metrics`):
-  ``runout_error`` = (x_f,SPH − x_f)/x_f, x_f,SPH = the end of the continuous layer (≥ ``min_layer`` dp thick)
-  from the wall at the last part, x_f = [3A/(2 sqrt(2λ))]^(2/3), λ = (τ_y/ρ)/|g_z|; ``deposit_l2`` = rel. L2 of
-  the deposit height h(x) against sqrt(2λ(x_f − x)) over the interior of the deposit; ``arrested`` = the front
-  speed at the last part below 1e-3 of its peak and the fluid not stopped by a wall ahead. Options: ``"slump":
-  {...}`` (:data:`SLUMP_OPTIONS`).
+**Other checks** (on the run's snapshots; no analytic kind): the run checks of the registry
+:mod:`postprocess.benchmarks`, one module each, which says what its metrics are — ``hydrostatic``
+(:mod:`~postprocess.benchmarks.hydrostatic`), ``dambreak`` (:mod:`~postprocess.benchmarks.dambreak`),
+``lock-exchange`` (:mod:`~postprocess.benchmarks.lock_exchange`; option ``"t_fit"``) and ``slump``
+(:mod:`~postprocess.benchmarks.slump`; options ``"slump": {...}``). Their values are also written to
+``DIROUT/compare/<check>.json``.
 
 **Runs** go through the Makefile pattern rules (``make OUT=<out> CASES_DIR=<cases> <out>/<Case>/report/index.html``:
 gencase → nnsolve → nnpost report, incremental). A case whose pipeline fails (e.g. the solver does not support a
@@ -73,15 +57,17 @@ from pathlib import Path
 
 import numpy as np
 
-from nnsph.errors import NnsphError
+from nnsph.errors import NnsphError, closest
 from nnsph.fileio import write_text_atomic
 from nnsph.rundir import RunDir
-from nnsph.snapshot import TYPE_FLUID
+
+from . import benchmarks
+from .compare import compare
 
 CONFIG = "validate.json"
 VARIANT = re.compile(r"(Coarse|Fine)$")
-CHECKS = ("compare", "hydrostatic", "dambreak", "lock-exchange", "slump")
-REFERENCE = Path(__file__).resolve().parent.parent / "tests" / "data" / "reference"
+#: ``check`` of validate.json: ``compare`` (a profile benchmark, ``analytic``) or a run check of the registry
+CHECKS = ("compare", *benchmarks.CHECKS)
 
 
 # =================================================================================================================
@@ -115,7 +101,6 @@ def load_config(case: str, cases_dir="cases") -> dict:
              "notes", "slump"}
     for key in cfg:
         if key not in known:
-            from nnsph.errors import closest
             raise NnsphError(f"{path}: unknown key '{key}'{closest(key, known)}")
     check = cfg.setdefault("check", "compare" if "analytic" in cfg else None)
     if check is not None and check not in CHECKS:
@@ -202,8 +187,6 @@ def _lookup(d: dict, key: str):
 
 def _metrics_compare(rd: RunDir, cfg: dict) -> dict:
     """{(key, part): value} from the compare/errors.json of the case's report (and extra compares at parts)."""
-    from .compare import compare
-
     values = {}
     main = json.loads((rd.path / "compare" / "errors.json").read_text(encoding="utf-8"))
     for m in cfg.get("metrics", []):
@@ -220,293 +203,13 @@ def _metrics_compare(rd: RunDir, cfg: dict) -> dict:
     return values
 
 
-def hydrostatic_metrics(rd: RunDir) -> dict:
-    """``p_error`` = max |p − ρ_k g (H − z)|/(ρ_k g H) over the fluid at the last part, ``speed`` = max|v|/sqrt(gH)
-    (H = initial top fluid row + dp/2; ρ_k the particle's phase density; g = |gravity_z|)."""
-    case, first, snap = rd.case, rd.read(0), rd.read(-1)
-    dp, g = case.constants.dp, abs(case.constants.gravity[2])
-    f0 = first["type"] == TYPE_FLUID
-    H = float(first["pos"][f0, 2].max()) + 0.5 * dp
-    f = snap["type"] == TYPE_FLUID
-    rho_k = np.array([p.rhop for p in case.phases])[snap["phase"][f]]
-    z = snap["pos"][f, 2]
-    p_ref = rho_k * g * (H - z)
-    p_err = float(np.max(np.abs(snap["press"][f] - p_ref) / (rho_k * g * H)))
-    speed = float(np.max(np.linalg.norm(snap["vel"][f], axis=1)) / math.sqrt(g * H))
-    return {"p_error": p_err, "speed": speed, "H": H, "time": snap.time}
-
-
-#: Gate-release delay of the Martin & Moyce (1952) column-collapse experiment (the Koshizuka & Oka data) in its time
-#: unit T = t·sqrt(2g/L): the shift Lethe's VOF dam-break example applies before comparing (``time_correction``,
-#: chaos-polymtl/lethe examples/multiphysics/dam-break/dam-break-2d.py); 0.0395 s for L = 1 m.
-RELEASE_DELAY_T = 0.175
-
-#: Start of the constant-speed stage of the front in the data (t ≥ 0.26 s for L = 1 m: T ≥ 1.15)
-FRONT_SPEED_T0 = 0.26
-
-
-def koshizuka_oka_data() -> tuple[np.ndarray, np.ndarray]:
-    """(t [s], front x [m]) of Koshizuka & Oka (1996) for the 1 m × 2 m column."""
-    from .compare import load_reference_csv
-
-    _, d = load_reference_csv(REFERENCE / "dambreak_koshizuka_oka_1996.csv")
-    return d["t_L1m"], d["x_L1m"]
-
-
-def dambreak_front_errors(ts, xs, t_max: float = 0.70, L: float = 1.0, g: float = 9.81) -> dict:
-    """Front x_f(ts) [m from the column's back wall] of a dam break against Koshizuka & Oka (1996), t ≤ t_max:
-
-    - ``front_error``: max |x_f − x_data|/x_data over the data points (x_f linear in t between samples);
-    - ``below_ritter``: x_f < L + 2 sqrt(g·2L) t (Ritter 1892, ideal fluid) at every sample with t > 0;
-    - ``front_speed`` / ``front_speed_data`` / ``front_speed_error``: least-squares slopes of x_f and of the data
-      over the data points with t ≥ :data:`FRONT_SPEED_T0` (independent of the time origin);
-    - ``front_lead_time``: mean (x_f − x_data) over those points / the data's speed [s];
-    - ``front_error_release_corrected``: ``front_error`` of x_f(t − Δt), Δt = :data:`RELEASE_DELAY_T`/sqrt(2g/L),
-      the experiment's gate-release delay."""
-    ts, xs = np.asarray(ts, float), np.asarray(xs, float)
-    td, xd = koshizuka_oka_data()
-    sel = td <= min(t_max, ts[-1])
-    if not sel.any():
-        raise NnsphError(f"the run ends at t = {ts[-1]:g} s, before the first data point")
-    td, xd = td[sel], xd[sel]
-    x_sph = np.interp(td, ts, xs)
-    rel = np.abs(x_sph - xd) / xd
-    ritter = L + 2.0 * math.sqrt(g * 2.0 * L) * ts
-    later = ts > 0
-    k = int(np.argmax(rel))
-    out = {"front_error": float(rel.max()), "front_error_time": float(td[k]),
-           "below_ritter": bool(np.all(xs[later] < ritter[later])), "points": int(sel.sum())}
-    w = td >= FRONT_SPEED_T0
-    if w.sum() >= 3:
-        u_sph = float(np.polyfit(td[w], x_sph[w], 1)[0])
-        u_dat = float(np.polyfit(td[w], xd[w], 1)[0])
-        out.update(front_speed=u_sph, front_speed_data=u_dat, front_speed_error=(u_sph - u_dat) / u_dat,
-                   front_lead_time=float(np.mean(x_sph[w] - xd[w]) / u_dat))
-    delay = RELEASE_DELAY_T / math.sqrt(2.0 * g / L)
-    shifted = np.interp(td - delay, ts, xs)
-    out["front_error_release_corrected"] = float(np.max(np.abs(shifted - xd) / xd))
-    out["release_delay"] = delay
-    return out
-
-
-def dambreak_metrics(rd: RunDir, t_max: float = 0.70, L: float = 1.0) -> dict:
-    """Front x_f(t) = max fluid x + dp/2 − x_wall per part vs Koshizuka & Oka (1996) for t ≤ t_max, x_wall = the
-    column's back wall (initial min fluid x − dp/2); the metrics of :func:`dambreak_front_errors`."""
-    dp, g = rd.case.constants.dp, abs(rd.case.constants.gravity[2])
-    ts, xs = [], []
-    x_wall = None
-    for i in range(len(rd.parts)):
-        s = rd.read(i, fields=["pos", "type"])
-        x = s["pos"][s["type"] == TYPE_FLUID, 0]
-        if x_wall is None:
-            x_wall = float(x.min()) - 0.5 * dp
-        ts.append(s.time)
-        xs.append(float(x.max()) + 0.5 * dp - x_wall)
-    out = dambreak_front_errors(ts, xs, t_max, L, g)
-    out.update(x_wall=x_wall, front=list(zip(ts, xs)))
-    return out
-
-
-def lock_exchange_metrics(rd: RunDir, t_fit=(0.5, None)) -> dict:
-    """Light-front speed (slope of the third smallest light-phase x over t_fit) vs U_light (module docstring)."""
-    from .compare import load_reference_csv
-
-    _, d = load_reference_csv(REFERENCE / "lock_exchange_front_speeds_rho1200_1000.csv")
-    case = rd.case
-    light = int(np.argmin([p.rhop for p in case.phases]))
-    first = rd.read(0, fields=["pos", "type"])
-    zf = first["pos"][first["type"] == TYPE_FLUID, 2]
-    H = float(zf.max() - zf.min()) + case.constants.dp
-    ts, xs = [], []
-    for i in range(len(rd.parts)):
-        s = rd.read(i, fields=["pos", "type", "phase"])
-        sel = (s["type"] == TYPE_FLUID) & (s["phase"] == light)
-        x = np.sort(s["pos"][sel, 0])
-        ts.append(s.time)
-        xs.append(float(x[min(2, len(x) - 1)]))
-    ts, xs = np.array(ts), np.array(xs)
-    t0, t1 = t_fit[0], (t_fit[1] if t_fit[1] is not None else ts[-1])
-    w = (ts >= t0) & (ts <= t1)
-    if w.sum() < 3:
-        raise NnsphError(f"fewer than 3 parts in the fit window [{t0}, {t1}] s (run ends at {ts[-1]:g} s)")
-    U = -float(np.polyfit(ts[w], xs[w], 1)[0])
-    u_ref = float(np.interp(H, d["H"], d["U_light"]))
-    return {"light_front_speed": U, "U_light": u_ref, "H": H, "light_front_error": abs(U - u_ref) / u_ref,
-            "fit_window": [t0, t1], "front": list(zip(ts.tolist(), xs.tolist()))}
-
-
-# -- Bingham slump (validation.md §1(h)) ---------------------------------------------------------------------------
-
-#: options of ``check: slump`` (``"slump": {...}`` in validate.json) and their defaults
-SLUMP_OPTIONS = {
-    "min_layer": 1.0,        # a column (dp wide) belongs to the layer when its thickness is >= min_layer * dp
-    "max_gap": 1,            # columns thinner than that bridged inside the layer (lattice disorder)
-    "arrest_ratio": 1e-3,    # arrested: front speed at the last part < arrest_ratio * its peak (validation.md §1(h))
-    "profile_bin": 4.0,      # deposit-profile bin width [dp]
-    "interior": [0.05, 0.9],  # the deposit's interior, in units of the theoretical runout x_f
-    "front_region": 2.0,     # the front speed = mean u_x of the fluid within this many dp behind the front
-}
-
-
-def liu_mei_runout(area: float, lam: float) -> float:
-    """Arrested runout of a 2D yield-stress release of area ``area`` [m²] against a wall (Liu & Mei 1989, shallow
-    theory, validation.md §1(h)): x_f = [3A/(2 sqrt(2λ))]^(2/3), λ = τ_y/(ρg) [m] (τ_y/ρ: the specific yield
-    stress). From A = ∫₀^x_f sqrt(2λ(x_f − x)) dx = (2/3) sqrt(2λ) x_f^(3/2)."""
-    return (3.0 * area / (2.0 * math.sqrt(2.0 * lam))) ** (2.0 / 3.0)
-
-
-def liu_mei_height(x, x_f: float, lam: float) -> np.ndarray:
-    """Deposit height h(x) = sqrt(2λ(x_f − x)) for 0 ≤ x ≤ x_f (0 beyond), from ρ g h |dh/dx| = τ_y [m]."""
-    return np.sqrt(2.0 * lam * np.clip(x_f - np.asarray(x, dtype=float), 0.0, None))
-
-
-def liu_mei_height_mean(a, b, x_f: float, lam: float) -> np.ndarray:
-    """Mean of :func:`liu_mei_height` over [a, b] (exact: (2/3) sqrt(2λ) [(x_f−a)^1.5 − (x_f−b)^1.5]/(b − a))."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    da, db = np.clip(x_f - a, 0.0, None), np.clip(x_f - b, 0.0, None)
-    return (2.0 / 3.0) * math.sqrt(2.0 * lam) * (da ** 1.5 - db ** 1.5) / (b - a)
-
-
-def slump_front(x, dp: float, min_layer: float = 1.0, max_gap: int = 1) -> float:
-    """Front of a 2D layer on a floor from the wall x = 0: the right edge of the last dp-wide column of the layer
-    that starts at the wall, a column belonging to it when its thickness (particles × dp²/dp, the 2D particle
-    area over the column width) is ≥ ``min_layer``·dp; up to ``max_gap`` thinner columns in a row are bridged.
-    Detached fluid (a splash, a torn-off piece) beyond a wider gap is not the front. ``x``: fluid x measured from
-    the wall [m]."""
-    x = np.asarray(x, dtype=float)
-    if x.size == 0:
-        return 0.0
-    ncol = int(np.floor(max(x.max(), 0.0) / dp)) + 1
-    counts = np.bincount(np.clip(np.floor(x / dp).astype(np.int64), 0, None), minlength=ncol)
-    filled = counts * dp >= min_layer * dp * (1.0 - 1e-9)
-    last, gap = -1, 0
-    for i, f in enumerate(filled):
-        if f:
-            last, gap = i, 0
-        else:
-            gap += 1
-            if gap > max_gap:
-                break
-    return (last + 1) * dp
-
-
-def slump_deposit_profile(x, dp: float, x_f: float, lam: float, bin_dp: float = 4.0,
-                          interior=(0.05, 0.9)) -> dict:
-    """Deposit height per bin (``bin_dp``·dp wide, from the wall) against the shallow solution over the interior
-    ``interior`` (fractions of the theoretical runout ``x_f``): h_sph = particles × dp² / width (2D), h_ref = the
-    exact bin mean of :func:`liu_mei_height`; ``deposit_l2`` = ‖h_sph − h_ref‖₂/‖h_ref‖₂ over the bins inside."""
-    w = bin_dp * dp
-    k0, k1 = int(math.ceil(interior[0] * x_f / w - 1e-9)), int(math.floor(interior[1] * x_f / w + 1e-9))
-    if k1 - k0 < 2:
-        raise NnsphError(f"slump: fewer than 2 profile bins of {w:g} m in the deposit interior "
-                         f"[{interior[0]:g}, {interior[1]:g}]·x_f (x_f = {x_f:g} m)")
-    edges = np.arange(k0, k1 + 1) * w
-    counts, _ = np.histogram(np.asarray(x, dtype=float), bins=edges)
-    h_sph = counts * dp * dp / w
-    h_ref = liu_mei_height_mean(edges[:-1], edges[1:], x_f, lam)
-    return {"x": (0.5 * (edges[:-1] + edges[1:])).tolist(), "h_sph": h_sph.tolist(), "h_ref": h_ref.tolist(),
-            "deposit_l2": float(np.linalg.norm(h_sph - h_ref) / np.linalg.norm(h_ref)),
-            "deposit_max_rel": float(np.max(np.abs(h_sph - h_ref)) / np.max(h_ref)),
-            "bin_width": w}
-
-
-def slump_metrics(rd: RunDir, **options) -> dict:
-    """Bingham slump against Liu & Mei (1989) (validation.md §1(h)), a 2D release against the wall at the initial
-    smallest fluid x − dp/2, on the floor at the initial smallest fluid z − dp/2:
-
-    - ``runout`` = :func:`slump_front` of the last part, ``runout_theory`` = :func:`liu_mei_runout` with A = the
-      fluid particles × dp² of the first part and λ = (τ_y/ρ)/|g_z|; ``runout_error`` = (runout − x_f)/x_f;
-      ``x_max`` (the largest fluid x + dp/2) and ``detached_fraction`` (fluid beyond the front) beside it;
-    - ``deposit_l2``: :func:`slump_deposit_profile` of the last part against h(x) = sqrt(2λ(x_f − x));
-    - arrest (the comparison holds once the front speed is below ``arrest_ratio`` of its peak): ``front_speed``
-      per part = the mean u_x of the fluid within ``front_region``·dp behind the front (the front position itself
-      moves in dp steps); ``front_speed_ratio`` = |front speed at the last part| / its peak over the run;
-      ``front_blocked`` = the fluid reaches within 2 dp of a wall ahead (the end of the tank stopped it);
-      ``arrested`` = ratio < arrest_ratio and not blocked; ``arrest_time`` = the first part where it held
-      (None if never). ``max_speed_ratio`` = max |v| at the last part / its peak over the run (diagnostic).
-    """
-    unknown = set(options) - set(SLUMP_OPTIONS)
-    if unknown:
-        from nnsph.errors import closest
-        key = sorted(unknown)[0]
-        raise NnsphError(f"slump: unknown option '{key}'{closest(key, SLUMP_OPTIONS)}")
-    opt = {**SLUMP_OPTIONS, **options}
-    case = rd.case
-    c = case.constants
-    if c.dim != 2:
-        raise NnsphError("slump: the check is 2D (x along the floor, z up)")
-    dp, g = float(c.dp), abs(float(c.gravity[2]))
-    first = rd.read(0, fields=["pos", "type", "phase"])
-    f0 = first["type"] == TYPE_FLUID
-    x_wall = float(first["pos"][f0, 0].min()) - 0.5 * dp
-    z_floor = float(first["pos"][f0, 2].min()) - 0.5 * dp
-    phases = {int(p) for p in np.unique(first["phase"][f0])}
-    tauy = [case.phases[p].tau_yield for p in phases] if case.phases else [0.0]
-    if len(set(tauy)) != 1 or tauy[0] <= 0.0:
-        raise NnsphError("slump: needs one yield-stress fluid (phase tau_yield > 0)")
-    lam = tauy[0] / g
-    area = float(f0.sum()) * dp * dp
-    x_th = liu_mei_runout(area, lam)
-    # the walls ahead of the release: boundary particles beyond it, above the floor
-    b0 = ~f0
-    ahead = first["pos"][b0, 0][(first["pos"][b0, 0] > float(first["pos"][f0, 0].max()) + 0.5 * dp)
-                                & (first["pos"][b0, 2] > z_floor)]
-    x_end = float(ahead.min()) - 0.5 * dp - x_wall if ahead.size else math.inf
-
-    ts, fronts, ufront, vmax = [], [], [], []
-    x_last = None
-    for i in range(len(rd.parts)):
-        s = rd.read(i, fields=["pos", "vel", "type"])
-        f = s["type"] == TYPE_FLUID
-        x = s["pos"][f, 0] - x_wall
-        xf = slump_front(x, dp, opt["min_layer"], opt["max_gap"])
-        near = (x >= xf - opt["front_region"] * dp) & (x <= xf)
-        ts.append(s.time)
-        fronts.append(xf)
-        ufront.append(float(np.mean(s["vel"][f, 0][near])) if near.any() else 0.0)
-        vmax.append(float(np.max(np.linalg.norm(s["vel"][f], axis=1))) if f.any() else 0.0)
-        x_last = x
-    ufront = np.abs(np.array(ufront))
-    peak = float(ufront.max())
-    ratio = ufront / peak if peak > 0 else np.full(len(ufront), math.inf)
-    blocked = bool(x_last.max() + 0.5 * dp >= x_end - 2.0 * dp)
-    below = np.nonzero(ratio < opt["arrest_ratio"])[0]
-    below = below[below > int(np.argmax(ufront))]
-    xf = fronts[-1]
-    out = {
-        "runout": xf, "runout_theory": x_th, "runout_error": (xf - x_th) / x_th,
-        "x_max": float(x_last.max()) + 0.5 * dp, "detached_fraction": float(np.mean(x_last > xf)),
-        "runout_bias_layer": (opt["min_layer"] * dp) ** 2 / (2.0 * lam),
-        "wall_height_theory": float(liu_mei_height(0.0, x_th, lam)), "lambda": lam, "area": area,
-        "x_wall": x_wall, "z_floor": z_floor, "x_end_wall": x_end if math.isfinite(x_end) else None,
-        "front_speed_peak": peak, "front_speed_last": float(ufront[-1]),
-        "front_speed_ratio": float(ratio[-1]), "max_speed_ratio": vmax[-1] / max(vmax) if max(vmax) > 0 else None,
-        "front_blocked": blocked,
-        "arrested": bool(ratio[-1] < opt["arrest_ratio"] and not blocked),
-        "arrest_time": float(ts[below[0]]) if below.size else None, "time": ts[-1],
-        "options": opt,
-    }
-    prof = slump_deposit_profile(x_last, dp, x_th, lam, opt["profile_bin"], opt["interior"])
-    out.update(deposit_l2=prof.pop("deposit_l2"), deposit_max_rel=prof.pop("deposit_max_rel"), profile=prof,
-               front=[list(r) for r in zip(ts, fronts, ufront.tolist())])
-    return out
-
-
 def measure(case: str, cfg: dict, out="out") -> dict:
     """{(key, part): value} of the configured metrics of a finished run ``out/<case>``."""
     rd = RunDir(Path(out) / case)
     check = cfg["check"]
     if check == "compare":
         return _metrics_compare(rd, cfg)
-    if check == "hydrostatic":
-        vals = hydrostatic_metrics(rd)
-    elif check == "dambreak":
-        vals = dambreak_metrics(rd, cfg.get("t_max", 0.70))
-    elif check == "slump":
-        vals = slump_metrics(rd, **cfg.get("slump", {}))
-    else:
-        tf = cfg.get("t_fit", [0.5, None])
-        vals = lock_exchange_metrics(rd, tuple(tf))
+    vals = benchmarks.check(check).metrics(rd, cfg)
     write_text_atomic(rd.path / "compare" / f"{check}.json", json.dumps(vals, indent=2) + "\n")
     return {(m["key"], None): vals[m["key"]] for m in cfg.get("metrics", [])}
 
@@ -658,7 +361,7 @@ padding:3px 8px;text-align:left}}tr.pass td:last-child{{color:#070}}tr.fail td:l
 font-weight:bold}}tr.notrun td{{color:#777}}</style></head><body>
 <h1>nnsph validation — {e(summary['mode'])}</h1>
 <p>{e(summary['generated'])}: {c['pass']} pass, {c['fail']} fail, {c['not_run']} not run
-({summary['wall_time_s']:.0f} s). Thresholds: reference/validation.md §3 ("good" decides pass/fail).</p>
+({summary['wall_time_s']:.0f} s). Thresholds: docs/references.md ("good" decides pass/fail).</p>
 <table><tr><th>case</th><th>run (report)</th><th>check</th><th>metric</th><th>value</th><th>good</th>
 <th>ambitious</th><th>result</th></tr>
 {chr(10).join(rows)}

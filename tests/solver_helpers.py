@@ -120,9 +120,9 @@ def dambreak_case(dp=0.02, params=None, cs_coef=20.0, layers=1):
 
 
 def koshizuka_oka():
-    """(t [s], front x [m]) of Koshizuka & Oka (1996) for L = 1 m (tests/data/reference; read by nnpost's
-    :func:`postprocess.validate.koshizuka_oka_data`)."""
-    from postprocess.validate import koshizuka_oka_data
+    """(t [s], front x [m]) of Koshizuka & Oka (1996) for L = 1 m (the package data read by nnpost's
+    :func:`postprocess.benchmarks.dambreak.koshizuka_oka_data`)."""
+    from postprocess.benchmarks.dambreak import koshizuka_oka_data
     return koshizuka_oka_data()
 
 

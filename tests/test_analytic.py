@@ -1,5 +1,5 @@
 """Analytic reference solutions (postprocess.analytic): limits, identities, quadrature, and every analytic
-reference CSV in tests/data/reference/ (copied from reference/data; validation.md §1)."""
+reference CSV in tests/data/reference/ (copied from reference/data; docs/references.md §1)."""
 
 import math
 from pathlib import Path
@@ -12,7 +12,7 @@ from nnsph.errors import NnsphError
 from nnsph.rheology import dsph_sph_equivalent
 from postprocess import analytic as A
 from postprocess.analytic import Law
-from postprocess.compare import load_reference_csv
+from postprocess.refdata import load_reference_csv, reference_path
 
 REF = Path(__file__).parent / "data" / "reference"
 
@@ -187,7 +187,7 @@ def test_hbp_tends_to_bingham_and_centre_identity():
         err = relmax(hbp, bingham)
         assert err < prev
         prev = err
-        # validation.md §1(c): u_centre(HBP) = u_plug(Bingham) + τ_y/(ρ g m), exactly
+        # docs/references.md §1(c): u_centre(HBP) = u_plug(Bingham) + τ_y/(ρ g m), exactly
         uc = float(A.poiseuille_steady(0.0, a, G, Law.hbp(K, ty, m)))
         assert uc == pytest.approx(bingham.max() + ty / (G * m), rel=1e-13)
     assert prev < 2e-5
@@ -226,7 +226,7 @@ def test_lapillonne_reference_csv():
 def test_lapillonne_centreline_history_reaches_exact_steady_state():
     """The MOL start-ups (N = 400) end within their discretisation error (~1e-5) of the exact steady centre
     velocity (mean of the two central cells); the Newtonian column follows the Morris series throughout."""
-    d = ref("lapillonne_poiseuille_centreline_history.csv")
+    d = load_reference_csv(reference_path("lapillonne_poiseuille_centreline_history.csv"))[1]
     a, G, K, ty = 5e-4, 1000.0, 1e-3, 0.1
     yc = np.array([-a / 400, a / 400])
     for col, law in [("uc_newtonian_K", Law.newtonian(K)), ("uc_bingham_m1e4", Law.hbp(K, ty, 1e4)),
@@ -236,7 +236,7 @@ def test_lapillonne_centreline_history_reaches_exact_steady_state():
         assert d[col][-1] == pytest.approx(steady, rel=2e-5), col
     series = np.array([A.morris_poiseuille(yc + a, t, 2 * a, G / 1000.0, K / 1000.0).mean() for t in d["t"]])
     assert relmax(series, d["uc_newtonian_K"]) < 2e-5
-    # initial core acceleration g − τ_y/(ρ a) (validation.md §1(c)) is below g for the yield-stress fluids
+    # initial core acceleration g − τ_y/(ρ a) (docs/references.md §1(c)) is below g for the yield-stress fluids
     assert d["uc_hbp_m100"][1] / d["t"][1] < 1.0
 
 
@@ -313,7 +313,7 @@ def test_layers_couette_is_linear_for_any_law(name):
 
 
 def test_dsph_poiseuille_nn_two_phase_reference_csv():
-    """CasePoiseuilleNN steady state: Newtonian lower half, Bingham-like upper half (validation.md §1(e))."""
+    """CasePoiseuilleNN steady state: Newtonian lower half, Bingham-like upper half (docs/references.md §1(e))."""
     d = ref("dsph_poiseuille_nn_two_phase_steady.csv")
     z, f = d["z"], [100.0, 100.0]          # rho g_x = 1000 * 0.1
     lower = Law.newtonian(100.0)
@@ -323,7 +323,7 @@ def test_dsph_poiseuille_nn_two_phase_reference_csv():
         u, tau = A.layered_channel_steady(z, [0.0, 0.5, 1.0], [lower, upper], f, return_stress=True)
         assert relmax(u, d[f"u_{col}"]) < 1e-10, col
         assert relmax(tau, d[f"tau_{col}"]) < 1e-10, col
-    # the published maxima (validation.md §1(e))
+    # the published maxima (docs/references.md §1(e))
     assert d["u_bingham"].max() == pytest.approx(0.0529, abs=1e-4)
     assert d["u_hbp_m10"].max() == pytest.approx(0.0691, abs=1e-4)
     assert d["u_hbp_m10_dsph50"].max() == pytest.approx(0.0802, abs=1e-4)

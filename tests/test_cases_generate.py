@@ -281,8 +281,8 @@ def test_variant_has_the_physics_of_its_base_case(tmp_path, name):
 
 # -- the design numbers stated in the READMEs ------------------------------------------------------------------------
 def _explicit_dt(case, nu_max):
-    """DualSPHysics' explicit dt without the force term: CFL·min(h/c, h²/(ν_max·RelaxationDt)) (dualsphysics.md
-    §2.11), c the largest phase sound speed; ν_max = 0 gives the acoustic step alone."""
+    """DualSPHysics' explicit dt without the force term: CFL·min(h/c, h²/(ν_max·RelaxationDt)) (docs/references.md
+    §D2.11), c the largest phase sound speed; ν_max = 0 gives the acoustic step alone."""
     c = case.constants
     cmax = max([p.csound for p in case.phases] + [c.cs0])
     dt_cv = c.h / cmax
@@ -333,11 +333,11 @@ VISCOPLASTIC_ANALYTIC = {   # y0/a, Bingham/HB ideal centre velocity, regularise
 
 @pytest.mark.parametrize("name", sorted(VISCOPLASTIC_ANALYTIC))
 def test_viscoplastic_design(tmp_path, name):
-    """The README numbers and the design rules of issue 4: plug half-width y0 = τ_y/(ρg) ≈ 0.2a, ideal and exact
-    regularised centre velocities (validation.md §1(b, c)), plug viscosity within ~10x the wall viscosity for the
+    """The README numbers and the design rules of docs/cases.md: plug half-width y0 = τ_y/(ρg) ≈ 0.2a, ideal and exact
+    regularised centre velocities (docs/references.md §1(b, c)), plug viscosity within ~10x the wall viscosity for the
     explicit cases, and an exact regularised profile whose fitted plug half-width is within 1 dp of τ_y/G."""
     from postprocess import analytic as An
-    from postprocess.compare import fit_plug
+    from postprocess.benchmarks.plug import fit_plug
 
     y0a, uc_ideal, uc_reg = VISCOPLASTIC_ANALYTIC[name]
     _, case, _ = _generate(tmp_path, name)
@@ -348,7 +348,7 @@ def test_viscoplastic_design(tmp_path, name):
     assert An.hb_poiseuille_ideal(np.array([0.0]), A, g, p.visco, p.tau_yield, p.hbp_n)[0] == \
         pytest.approx(uc_ideal, rel=1e-4)
     assert An.poiseuille_steady(np.array([0.0]), A, g, law)[0] == pytest.approx(uc_reg, rel=1e-4)
-    if p.hbp_n == 1.0 and p.tau_yield > 0:       # validation.md §1(c): u_c(HBP) = u_plug(Bingham) + τ_y/(ρ g m)
+    if p.hbp_n == 1.0 and p.tau_yield > 0:       # docs/references.md §1(c): u_c(HBP) = u_plug(Bingham) + τ_y/(ρ g m)
         assert uc_reg == pytest.approx(uc_ideal + p.tau_yield / (g * p.hbp_m), rel=1e-4)
     z = -A + dp * np.arange(1, round(2 * A / dp))          # the fluid rows (first boundary rows on z = ±a)
     u = An.poiseuille_steady(z, A, g, law)

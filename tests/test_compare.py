@@ -12,7 +12,9 @@ from nnsph.errors import NnsphError
 from nnsph.rundir import RunDir
 from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, TYPE_MOVING, part_name, write_snapshot
 from postprocess import analytic as A
-from postprocess.compare import compare, fit_plug, load_reference_csv, parse_overrides, run_compare
+from postprocess.benchmarks.plug import fit_plug
+from postprocess.compare import compare, parse_overrides, run_compare
+from postprocess.refdata import load_reference_csv
 from postprocess.profile import bin_edges, bin_width, binned_stats, profile, write_profile_csv
 
 FLUIDCOUNT = 10
@@ -272,7 +274,7 @@ def test_layers_two_phase_exact_and_interface(tmp_path):
     assert m["interface_0"]["u_exact"] == pytest.approx(float(u_ex(np.array([0.5]))[0]), rel=1e-12)
     assert m["interface_0"]["rel_error"] < 1e-12 and res["checks"]["interface_0_velocity_rel_error"]["pass"]
     assert "ideal" in res["secondary"] and res["secondary"]["ideal"]["rel_l2"] > 0.1
-    # the reference is the validation data set's (walls 0 and 1, validation.md §1(e))
+    # the reference is the validation data set's (walls 0 and 1, docs/references.md §1(e))
     _, d = load_reference_csv("tests/data/reference/dsph_poiseuille_nn_two_phase_steady.csv")
     _, dense = load_reference_csv(rd.path / "compare" / "analytic_layers.csv")
     np.testing.assert_allclose(dense["u_ref"], np.interp(dense["z"], d["z"], d["u_hbp_m10"]), atol=2e-6)

@@ -1,4 +1,4 @@
-"""The Lapillonne et al. (2025) Poiseuille A/B metrics of ``nnpost compare --analytic poiseuille`` (validation.md
+"""The Lapillonne et al. (2025) Poiseuille A/B metrics of ``nnpost compare --analytic poiseuille`` (docs/references.md
 §1(c), §3) on synthetic run directories (no solver): the plug velocity, the start-up centre-velocity history
 u_c(t) against ``lapillonne_poiseuille_centreline_history.csv`` and the early core acceleration. Parts that follow
 the reference exactly give 0, parts scaled by 1.02 give 0.02; a run without early parts reports no acceleration.
@@ -18,12 +18,13 @@ from nnsph.errors import NnsphError
 from nnsph.rundir import RunDir
 from nnsph.snapshot import TYPE_FLUID, part_name, write_snapshot
 from postprocess import analytic as A
-from postprocess.compare import compare, load_reference_csv, run_compare, startup_metrics, startup_reference
+from postprocess.benchmarks.lapillonne import startup_metrics, startup_reference
+from postprocess.compare import compare, run_compare
+from postprocess.refdata import load_reference_csv, reference_path
 from postprocess.report import build_report
 from test_compare import hbp_phase, make_run
 
-HIST = load_reference_csv(Path(__file__).parent / "data" / "reference"
-                          / "lapillonne_poiseuille_centreline_history.csv")[1]
+HIST = load_reference_csv(reference_path("lapillonne_poiseuille_centreline_history.csv"))[1]
 A_HALF, DP = 5e-4, 5e-5
 
 

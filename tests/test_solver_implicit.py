@@ -18,6 +18,7 @@ from nnsph.snapshot import list_parts, read_snapshot, write_snapshot
 from solver.config import resolve_options
 from solver.run import RunRequest, run
 from solver.simulation import Simulation
+from postprocess.refdata import reference_path
 from solver_helpers import channel_case, profile_error
 from test_solver_rheology import _phase
 
@@ -149,7 +150,7 @@ def test_implicit_equals_explicit_newtonian_poiseuille():
 def test_viscous_limit_lifted_on_stiff_case(tmp_path):
     """CaseLapillonneACoarse (plug viscosity 1e-3 m²/s): the implicit run steps at the acoustic limit
     CFL·h/c (14× the explicit h²/ν limit; 35× at 2a/dp = 50), every step converges, and the centre velocity at
-    t = 0.02 s is within 3 % of the reference start-up history (validation.md §1(c))."""
+    t = 0.02 s is within 3 % of the reference start-up history (docs/references.md §1(c))."""
     out = tmp_path / "LA"
     subprocess.run([str(Path(sys.executable).with_name("gencase")),
                     str(CASES / "CaseLapillonneACoarse" / "CaseLapillonneACoarse_Def"), str(out), "--quiet"],
@@ -168,7 +169,7 @@ def test_viscous_limit_lifted_on_stiff_case(tmp_path):
     a = sim.snapshot_arrays(with_shear=False)
     f = a["type"] == 3
     uc = a["vel"][f][np.abs(a["pos"][f, 2]) < 1e-6, 0].mean()       # the centre row z = 0
-    hist = np.loadtxt(Path(__file__).parent / "data" / "reference" / "lapillonne_poiseuille_centreline_history.csv",
+    hist = np.loadtxt(reference_path("lapillonne_poiseuille_centreline_history.csv"),
                       delimiter=",", comments="#", skiprows=4)
     ref = np.interp(sim.t, hist[:, 0], hist[:, 3])
     assert abs(uc / ref - 1) < 0.03, (uc, ref)

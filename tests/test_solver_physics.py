@@ -209,8 +209,8 @@ def test_poiseuille_startup_coarse():
 def _dambreak_fronts(dp, t_end, dt_sample=0.01):
     """Run the dam break of :func:`dambreak_case` to ``t_end``; the front x_f(t) = max fluid x + dp/2 measured from
     the column's back wall (x = dp/2, midway between the boundary row and the first fluid row) every
-    ``dt_sample``, and the metrics of :func:`postprocess.validate.dambreak_front_errors`."""
-    from postprocess.validate import dambreak_front_errors
+    ``dt_sample``, and the metrics of :func:`postprocess.benchmarks.dambreak.dambreak_front_errors`."""
+    from postprocess.benchmarks.dambreak import dambreak_front_errors
     case, snap = dambreak_case(dp=dp)
     sim = _sim(case, snap)
     x_wall = 0.5 * dp
@@ -228,7 +228,7 @@ def _dambreak_fronts(dp, t_end, dt_sample=0.01):
 def _check_dambreak(m, sim):
     assert m["below_ritter"]
     assert sim.n_real == sim.np0
-    # the time-origin-free measures (validation.md §1(g), docs/solver.md "Dam break")
+    # the time-origin-free measures (docs/references.md §1(g), docs/solver.md "Dam break")
     assert abs(m["front_speed_error"]) < 0.05, f"front speed {m['front_speed']:.3f} vs {m['front_speed_data']:.3f}"
     assert m["front_error_release_corrected"] < 0.10, m
     # the raw comparison: the front leads the data by 14-17 % at t = 0.27 s at every dp (the experiment's slow

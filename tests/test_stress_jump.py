@@ -1,5 +1,5 @@
-"""Interface shear stress of ``nnpost compare --analytic layers`` (postprocess/compare.py,
-:func:`interface_stress_metrics`; validation.md §3 "two-layer Newtonian: stress jump / τ_interface"), on synthetic
+"""Interface shear stress of ``nnpost compare --analytic layers`` (postprocess/benchmarks/layers.py,
+:func:`interface_stress_metrics`; the two-layer row of docs/references.md: "stress jump / τ_interface"), on synthetic
 two-layer channels whose velocity is the exact profile or a profile with a known stress error."""
 
 from __future__ import annotations

@@ -5,14 +5,18 @@ for a case that did not run), the tables, and the observed order of ``make conve
 import json
 import math
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from nnsph.errors import NnsphError
+from nnsph.rundir import RunDir
+from nnsph.snapshot import TYPE_FLUID
 from postprocess import analytic as A
 from postprocess import validate as V
+from postprocess.benchmarks.hydrostatic import hydrostatic_metrics
 from postprocess.compare import compare
 from rundir_factory import make_channel_run
 
@@ -186,27 +190,27 @@ def test_repository_configs_are_valid():
     for b, run, cfg in V.validation_set(True):
         assert cfg["check"] != "compare" or cfg["analytic"] in KINDS
         assert cfg["metrics"] and all(math.isfinite(m["good"]) for m in cfg["metrics"])
-        assert run is None or (V.Path("cases") / run / f"{run}_Def.xml").is_file()
+        assert run is None or (Path("cases") / run / f"{run}_Def.xml").is_file()
 
 
 def test_hydrostatic_metric_on_an_exact_column(tmp_path):
     """p = ρ g (H − z) exactly (and at rest) gives zero pressure error."""
     run = make_channel_run(tmp_path / "r", nparts=2, dp=0.05, velocity=lambda z, t: 0.0 * z,
                            rho_phase=(1000.0, 1000.0), drho=0.0, excluded=False)
-    rd = V.RunDir(run.path)
+    rd = RunDir(run.path)
     from nnsph.snapshot import read_snapshot, write_snapshot
     g = 9.81
     for p in rd.parts:
         s = read_snapshot(p)
         arrays = dict(s.arrays)
-        fl = arrays["type"] == V.TYPE_FLUID
+        fl = arrays["type"] == TYPE_FLUID
         H = arrays["pos"][fl, 2].max() + 0.025
         arrays["press"] = np.where(fl, 1000.0 * g * (H - arrays["pos"][:, 2]), 0.0)
         write_snapshot(p, arrays, s.meta)
     case = rd.case
     case.constants.gravity = (0.0, 0.0, -g)
     case.write(run.path / "Run.xml")
-    m = V.hydrostatic_metrics(V.RunDir(run.path))
+    m = hydrostatic_metrics(RunDir(run.path))
     assert m["p_error"] < 1e-12 and m["speed"] == 0.0 and m["H"] == pytest.approx(1.0)
 
 

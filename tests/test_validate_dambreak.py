@@ -1,4 +1,4 @@
-"""The dam-break metrics of nnpost validate (postprocess/validate.py::dambreak_front_errors) on synthetic fronts
+"""The dam-break metrics of nnpost validate (postprocess/benchmarks/dambreak.py::dambreak_front_errors) on synthetic fronts
 built from the Koshizuka & Oka (1996) data themselves: exact data give zero errors, a pure time shift is detected as
 a lead time and removed by the release correction, a uniformly faster front shows up as a speed error."""
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from postprocess.validate import FRONT_SPEED_T0, RELEASE_DELAY_T, dambreak_front_errors, koshizuka_oka_data
+from postprocess.benchmarks.dambreak import FRONT_SPEED_T0, RELEASE_DELAY_T, dambreak_front_errors, koshizuka_oka_data
 
 
 def _data_front(shift=0.0, scale=1.0):

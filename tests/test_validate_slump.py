@@ -1,5 +1,5 @@
-"""``check: slump`` of ``make validate`` (postprocess/validate.py): the Bingham slump against Liu & Mei (1989),
-validation.md §1(h), on synthetic run directories whose last part is an exact (or a perturbed) deposit."""
+"""``check: slump`` of ``make validate`` (postprocess/benchmarks/slump.py): the Bingham slump against Liu & Mei (1989),
+docs/references.md §1(h), on synthetic run directories whose last part is an exact (or a perturbed) deposit."""
 
 from __future__ import annotations
 
@@ -15,11 +15,12 @@ from nnsph.errors import NnsphError
 from nnsph.rundir import RunDir
 from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, part_name, write_snapshot
 from postprocess import validate as V
+from postprocess.benchmarks import slump as S
 
 RHO, G, TAUY = 1000.0, 9.81, 0.01          # specific yield stress τ_y/ρ [m²/s²] (τ_y = 10 Pa), as CaseBinghamSlump
 LAM = TAUY / G
 SIDE = 0.1                                 # a 0.1 m × 0.1 m release: A = 0.01 m² (CaseBinghamSlump: 0.1 × 0.05 m)
-X_F = V.liu_mei_runout(SIDE * SIDE, LAM)   # 0.4797 m
+X_F = S.liu_mei_runout(SIDE * SIDE, LAM)   # 0.4797 m
 
 
 def lattice_deposit(dp, height, length):
@@ -39,7 +40,7 @@ def write_slump_run(path, dp=0.002, deposit=None, speed=lambda t: math.exp(-t / 
     n = int(round(SIDE / dp))
     release = np.array([((i + 0.5) * dp, (k + 0.5) * dp) for i in range(n) for k in range(n)])
     if deposit is None:
-        deposit = lattice_deposit(dp, lambda x: V.liu_mei_height(x, X_F, LAM), X_F)
+        deposit = lattice_deposit(dp, lambda x: S.liu_mei_height(x, X_F, LAM), X_F)
     rows = (np.arange(3) + 0.5) * dp
     floor = [(x, -z) for x in np.arange(-3 * dp, x_end + 3 * dp, dp) + 0.5 * dp for z in rows]
     left = [(-x, z) for x in rows for z in np.arange(0, 0.15, dp) + 0.5 * dp]
@@ -77,17 +78,17 @@ def write_slump_run(path, dp=0.002, deposit=None, speed=lambda t: math.exp(-t / 
 # -- the theory -------------------------------------------------------------------------------------------------
 
 def test_liu_mei_runout_conserves_the_area():
-    """x_f of validation.md §1(h) is the runout of the shape h = sqrt(2λ(x_f − x)) with the release's area."""
+    """x_f of docs/references.md §1(h) is the runout of the shape h = sqrt(2λ(x_f − x)) with the release's area."""
     assert X_F == pytest.approx(0.4797, abs=1e-4)              # by hand: [3A/(2 sqrt(2λ))]^(2/3)
     x = np.linspace(0.0, X_F, 200_001)
-    h = V.liu_mei_height(x, X_F, LAM)
+    h = S.liu_mei_height(x, X_F, LAM)
     assert np.trapezoid(h, x) == pytest.approx(SIDE * SIDE, rel=1e-5)
     # ρ g h |dh/dx| = τ_y everywhere inside
     xm = 0.5 * (x[1:] + x[:-1])[:-1000]
     assert np.allclose(0.5 * (h[1:] + h[:-1])[:-1000] * np.abs(np.diff(h))[:-1000] / np.diff(x)[:-1000], LAM,
                        rtol=1e-3)
-    assert V.liu_mei_height_mean(np.array([0.1]), np.array([0.2]), X_F, LAM)[0] == pytest.approx(
-        np.mean(V.liu_mei_height(np.linspace(0.1, 0.2, 100_001), X_F, LAM)), rel=1e-6)
+    assert S.liu_mei_height_mean(np.array([0.1]), np.array([0.2]), X_F, LAM)[0] == pytest.approx(
+        np.mean(S.liu_mei_height(np.linspace(0.1, 0.2, 100_001), X_F, LAM)), rel=1e-6)
     assert xm.size > 0
 
 
@@ -96,16 +97,16 @@ def test_front_is_the_end_of_the_continuous_layer():
     x = np.concatenate([np.arange(30) * dp + 0.5 * dp,            # the layer: columns 0..29
                         [34.5 * dp, 35.5 * dp],                   # a piece beyond a 4-column gap: detached
                         [31.5 * dp]])                             # one isolated particle after a 1-column gap
-    assert V.slump_front(x, dp) == pytest.approx(32 * dp)          # the 1-column gap is bridged
-    assert V.slump_front(x, dp, max_gap=0) == pytest.approx(30 * dp)
-    assert V.slump_front(x, dp, min_layer=2.0) == 0.0              # no column is 2 dp thick
+    assert S.slump_front(x, dp) == pytest.approx(32 * dp)          # the 1-column gap is bridged
+    assert S.slump_front(x, dp, max_gap=0) == pytest.approx(30 * dp)
+    assert S.slump_front(x, dp, min_layer=2.0) == 0.0              # no column is 2 dp thick
 
 
 # -- the check on synthetic runs ----------------------------------------------------------------------------------
 
 def test_exact_deposit_passes(tmp_path):
     rd = write_slump_run(tmp_path / "run")
-    m = V.slump_metrics(rd)
+    m = S.slump_metrics(rd)
     assert m["runout_theory"] == pytest.approx(X_F)
     assert m["area"] == pytest.approx(SIDE * SIDE)
     # the layer ends where the lattice column is thinner than dp/2: a few dp before x_f
@@ -121,20 +122,20 @@ def test_perturbed_deposit_fails(tmp_path):
     """The same area spread 30 % further (h/1.3): runout +30 %, deposit L2 ≈ 25 %: both beyond "good" (15 %)."""
     dp = 0.002
     s = 1.3
-    dep = lattice_deposit(dp, lambda x: V.liu_mei_height(x / s, X_F, LAM) / s, s * X_F)
-    m = V.slump_metrics(write_slump_run(tmp_path / "run", dp=dp, deposit=dep))
+    dep = lattice_deposit(dp, lambda x: S.liu_mei_height(x / s, X_F, LAM) / s, s * X_F)
+    m = S.slump_metrics(write_slump_run(tmp_path / "run", dp=dp, deposit=dep))
     assert m["runout_error"] == pytest.approx(0.3, abs=0.02)
     assert m["deposit_l2"] > 0.15
 
 
 def test_creeping_or_blocked_deposit_is_not_arrested(tmp_path):
-    creep = V.slump_metrics(write_slump_run(tmp_path / "creep", speed=lambda t: 0.5 if t < 1.0 else 0.01))
+    creep = S.slump_metrics(write_slump_run(tmp_path / "creep", speed=lambda t: 0.5 if t < 1.0 else 0.01))
     assert creep["front_speed_ratio"] == pytest.approx(0.02, rel=1e-6)
     assert not creep["arrested"] and creep["arrest_time"] is None
     # at rest against the end wall: the tank stopped it, not the yield stress
     dp = 0.002
     dep = lattice_deposit(dp, lambda x: np.full_like(x, 0.0125), 0.8)
-    wall = V.slump_metrics(write_slump_run(tmp_path / "wall", dp=dp, deposit=dep))
+    wall = S.slump_metrics(write_slump_run(tmp_path / "wall", dp=dp, deposit=dep))
     assert wall["front_blocked"] and wall["front_speed_ratio"] < 1e-3 and not wall["arrested"]
 
 
@@ -144,7 +145,7 @@ def test_validate_rows(tmp_path):
     cfg = json.loads(Path(__file__).resolve().parent.parent.joinpath("cases/CaseBinghamSlump/validate.json")
                      .read_text())
     for name, dep in (("CaseGood", None),
-                      ("CaseBad", lattice_deposit(0.002, lambda x: V.liu_mei_height(x / 1.3, X_F, LAM) / 1.3,
+                      ("CaseBad", lattice_deposit(0.002, lambda x: S.liu_mei_height(x / 1.3, X_F, LAM) / 1.3,
                                                   1.3 * X_F))):
         (cases / name).mkdir(parents=True)
         (cases / name / "validate.json").write_text(json.dumps(cfg))
@@ -163,6 +164,6 @@ def test_validate_rows(tmp_path):
 def test_options_and_errors(tmp_path):
     rd = write_slump_run(tmp_path / "run")
     with pytest.raises(NnsphError, match="unknown option 'min_layers'"):
-        V.slump_metrics(rd, min_layers=2)
-    m = V.slump_metrics(rd, profile_bin=8, interior=[0.1, 0.8])
+        S.slump_metrics(rd, min_layers=2)
+    m = S.slump_metrics(rd, profile_bin=8, interior=[0.1, 0.8])
     assert m["profile"]["bin_width"] == pytest.approx(0.016) and m["deposit_l2"] < 0.03

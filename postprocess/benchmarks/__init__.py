@@ -1,0 +1,57 @@
+"""The benchmark registry: every analytic or experimental reference a run is compared with, one module each.
+
+A benchmark is a small typed record (:mod:`.base`): a :class:`~.base.ProfileBenchmark` (a velocity profile
+against an analytic solution, ``nnpost compare --analytic KIND``) or a :class:`~.base.RunCheck` (a whole-run
+measurement, ``validate.json`` ``"check": KIND``). The general code — :mod:`postprocess.compare`,
+:mod:`postprocess.validate`, :mod:`postprocess.report` — asks this registry by kind and knows no benchmark.
+
+=========================  ====================  ========================================================
+kind                       module                reference
+=========================  ====================  ========================================================
+``newtonian-poiseuille``   newtonian_poiseuille  Morris et al. (1997) start-up / the steady parabola
+``couette``                couette               Morris et al. (1997) start-up / the steady linear profile
+``poiseuille``             poiseuille            steady profile of the phase law (+ plug, + Lapillonne)
+``incline``                incline               uniform free-surface flow of the phase law (+ plug)
+``layers``                 layers                N-layer channel of any laws (+ interfaces)
+``hydrostatic``            hydrostatic           ρ_k g (H − z) and a fluid at rest
+``dambreak``               dambreak              Koshizuka & Oka (1996) front, Ritter (1892) bound
+``lock-exchange``          lock_exchange         Benjamin (1968) light-front speed
+``slump``                  slump                 Liu & Mei (1989) arrested deposit
+=========================  ====================  ========================================================
+
+Metric groups shared by several references: :mod:`.plug` (the unyielded plug), :mod:`.lapillonne` (the start-up
+history of Lapillonne et al. 2025), the interfaces of :mod:`.layers`.
+
+To add a benchmark: a module here with a ``BENCHMARK`` (profile) or ``CHECK`` (run check) record, listed below.
+"""
+
+from __future__ import annotations
+
+from nnsph.errors import NnsphError, closest
+
+from . import (couette, dambreak, hydrostatic, incline, layers, lock_exchange, newtonian_poiseuille, poiseuille,
+               slump)
+from .base import ProfileBenchmark, RunCheck
+
+#: the profile benchmarks by kind, in the order of ``nnpost compare --help``
+PROFILES: dict[str, ProfileBenchmark] = {m.BENCHMARK.kind: m.BENCHMARK for m in (
+    newtonian_poiseuille, couette, poiseuille, incline, layers)}
+#: the whole-run checks by kind
+CHECKS: dict[str, RunCheck] = {m.CHECK.kind: m.CHECK for m in (hydrostatic, dambreak, lock_exchange, slump)}
+
+
+def profile(kind: str) -> ProfileBenchmark:
+    """The profile benchmark ``kind``; a one-line :class:`NnsphError` ("did you mean") for an unknown one."""
+    try:
+        return PROFILES[kind]
+    except KeyError:
+        raise NnsphError(f"unknown analytic solution '{kind}'{closest(kind, PROFILES)} "
+                         f"(one of {', '.join(PROFILES)})") from None
+
+
+def check(kind: str) -> RunCheck:
+    """The run check ``kind``; a one-line :class:`NnsphError` for an unknown one."""
+    try:
+        return CHECKS[kind]
+    except KeyError:
+        raise NnsphError(f"unknown check '{kind}'{closest(kind, CHECKS)} (one of {', '.join(CHECKS)})") from None

@@ -1,0 +1,57 @@
+"""``couette``: plane Couette flow between a wall at rest (or moving with ``u_bottom``) and a wall moving with U.
+A Newtonian phase: the start-up from rest, Morris, Fox & Zhu (1997, J. Comput. Phys. 136:214)
+(:func:`postprocess.analytic.morris_couette`); any other law (or ``mode=steady``): the steady linear profile, the
+same for every law since the shear stress is uniform. Wall velocities from the boundary particles."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nnsph.errors import NnsphError
+
+from .. import analytic as A
+from .base import (ProfileBenchmark, ProfileReference, RunView, is_newtonian, law, law_parameters, law_params,
+                   transient, wall_velocity, walls)
+
+
+def reference(view: RunView) -> ProfileReference:
+    lo, hi = walls(view)
+    par = law_params(view)
+    if view.g != 0.0 and "g" not in view.ov:
+        raise NnsphError(f"compare couette: the case has a body force g={view.g} along the flow; use layers "
+                         f"(steady, with body force) or give g=0")
+    U = view.ov.get("U", wall_velocity(view, "high", hi))
+    ub = view.ov.get("u_bottom", wall_velocity(view, "low", lo))
+    if U == 0.0 and ub == 0.0:
+        raise NnsphError("compare couette: both walls are at rest; give U=VELOCITY of the upper wall")
+    L, nu = hi - lo, par["visco"]
+    mode = view.ov.get("mode", "startup")
+    notes = []
+    if mode == "startup" and not is_newtonian(par):
+        mode = "steady"
+        notes.append("non-Newtonian phase: no start-up series; compared with the steady linear profile")
+
+    def steady(x):
+        return A.couette_steady(np.asarray(x) - lo, L, U, ub)
+
+    if mode == "steady":
+        fn, name, moving = steady, "Couette steady (linear, any law)", False
+    else:
+        def fn(x):
+            return A.morris_couette(np.asarray(x) - lo, view.t, L, U, nu, ub)
+        name = f"Morris (1997) Couette start-up at t={view.t:.6g} s"
+        moving = transient(fn, steady, lo, hi)
+    lw = law(par)
+    gd = abs(U - ub) / L
+    return ProfileReference(
+        name=name, u=fn, range=(lo, hi), transient=moving, flow_rate=A.profile_flow_rate(fn, lo, hi),
+        secondary={"steady": steady} if mode != "steady" else {},
+        parameters={"wall_low": lo, "wall_high": hi, "L": L, "U": U, "u_bottom": ub, "mode": mode,
+                    **law_parameters(par)},
+        notes=notes, eta=(lambda x: np.full(np.shape(x), float(lw.eta(gd)))) if mode == "steady" else None)
+
+
+BENCHMARK = ProfileBenchmark(
+    kind="couette", title="Morris et al. (1997) Couette start-up (Newtonian), else the steady linear profile",
+    needs=("two no-slip walls, at least one moving", "no body force along the flow", "one phase"),
+    reference=reference)
