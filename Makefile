@@ -61,7 +61,7 @@ cases: $(REPORTS)
 # make demo (DEMO=bingham, the default): CaseBinghamPoiseuilleCoarse end to end (gencase -> nnsolve -> report with
 # the exact regularised Bingham profile). DEMO=poiseuille: the Newtonian DualSPHysics CasePoiseuille at dp = 0.05 to t = 5 s (near steady: the slowest mode decays
 # with L²/(π²ν) = 1 s), compared with the steady two-layer solution (nnpost compare --analytic layers), end to end.
-# DEMO=bingham: CaseBinghamPoiseuilleCoarse (needs the non-Newtonian solver, issue 4).
+# DEMO=bingham: CaseBinghamPoiseuilleCoarse (the non-Newtonian solver).
 DEMO ?= bingham
 ifeq ($(DEMO),bingham)
 demo: $(OUT)/CaseBinghamPoiseuilleCoarse/report/index.html

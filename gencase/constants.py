@@ -1,7 +1,7 @@
 """GenCase's derived constants and the initial hydrostatic state: one pure function per formula (SI units).
 
 Sources: DualSPHysics ``GenCase_CaseTemplate.xml`` comments and the constant-derivation helper of
-``JCaseCtes.cpp`` (reference/dualsphysics.md §1.2); the Tait equation of state of Monaghan (1994), "Simulating free
+``JCaseCtes.cpp`` (docs/references.md §D1.2); the Tait equation of state of Monaghan (1994), "Simulating free
 surface flows with SPH", J. Comput. Phys. 110:399–406, in the form used by DualSPHysics (Crespo et al. 2015,
 Comput. Phys. Commun. 187:204–216, eq. 6): P = B[(ρ/ρ0)^γ − 1].
 

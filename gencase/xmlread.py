@@ -1,7 +1,7 @@
 """Reading DualSPHysics ``_Def.xml`` files: a lenient normaliser in front of a strict, safe lxml parse.
 
 DualSPHysics reads its XML with a lenient parser and the official example files rely on it in exactly two ways
-that a conforming XML parser rejects (reference/dualsphysics.md §1.1b):
+that a conforming XML parser rejects (docs/references.md §D1.1b):
 
 1. comments containing ``--`` or ending in ``-``: ``<!----Phase0---->``, ``<!---Phase 1--->``,
    ``<!--cylinder--->``;

@@ -6,7 +6,7 @@ Every kernel is given by two scalar functions of the distance r (``q = r/h``):
 - ``F(r) = (1/r) dW/dr`` [1/m^(D+2)], so that the gradient is ``grad_i W_ij = F(r_ij) * x_ij`` (x_ij = x_i - x_j).
   F < 0 inside the support.
 
-Formulas (DualSPHysics ``FunSphKernel.h``, reference/dualsphysics.md §2.2):
+Formulas (DualSPHysics ``FunSphKernel.h``, docs/references.md §D2.2):
 
 - Wendland C2 (Wendland 1995; Dehnen & Aly 2012): W = α_D (1 - q/2)^4 (2q + 1) for q ≤ 2, with
   α_2 = 7/(4π h²), α_3 = 21/(16π h³). dW/dq = -5 α_D q (1 - q/2)^3, hence F = -5 α_D (1 - q/2)^3 / h².

@@ -8,7 +8,7 @@ Each key has a type, a default (``None`` = no default / optional), a description
 - ``deprecated``: an old DualSPHysics spelling, accepted with a warning.
 
 Keys outside this table are an error ("did you mean ...").
-Sources: DualSPHysics ``_FmtXML__Parameters.xml`` and ``JSph::LoadConfigParameters`` (reference/dualsphysics.md §1.8).
+Sources: DualSPHysics ``_FmtXML__Parameters.xml`` and ``JSph::LoadConfigParameters`` (docs/references.md §D1.8).
 Additional nnsph-only keys are marked ``nnsph``.
 """
 

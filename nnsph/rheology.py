@@ -5,7 +5,7 @@ post-processing reference (:mod:`postprocess.analytic`) builds its exact regular
 :func:`stress`. Everything here is a pure function of floats (Numba ``njit``, callable from Python).
 
 **Shear rate.** γ̇ = sqrt(2 D:D) with D = ½(∇v + ∇vᵀ) the strain-rate tensor, so that γ̇ = |du/dy| in simple shear
-(the standard convention of Papanastasiou 1987 and of nearly all the literature; ``reference/validation.md`` §0).
+(the standard convention of Papanastasiou 1987 and of nearly all the literature; ``docs/references.md`` §0).
 :func:`shear_rate_from_gradient` uses the *full* symmetric part D, not its deviator: for an incompressible flow
 (tr D = 0) the two coincide. In weakly compressible SPH the full D also reads the volumetric rate of the density
 noise; the deviator would remove an isotropic compression but only part of a uniaxial one (a factor √2 on the
@@ -20,10 +20,10 @@ n = 1, τ_y = 0: Newtonian; n < 1 / n > 1: shear-thinning / -thickening power la
 Papanastasiou; otherwise Herschel-Bulkley-Papanastasiou. m → ∞ gives the ideal (Bingham / HB) law, m → 0 the
 power law. The yield factor (1 − e^(−mγ̇))/γ̇ is evaluated with ``expm1`` and its series m(1 − mγ̇/2 + …) for
 small mγ̇, so η(0) = K + m τ_y exactly for n = 1 (DualSPHysics evaluates it in float32, where it is 0 for
-mγ̇ ≲ 6e-8; ``reference/dualsphysics.md`` §5 #7).
+mγ̇ ≲ 6e-8; ``docs/references.md`` §D5 #7).
 
 **Bi-viscosity** (O'Donovan & Tanner 1984, J. Non-Newtonian Fluid Mech. 15:75), selected by ``tau_max > 0``, with
-DualSPHysics v5.0's semantics (``reference/dualsphysics.md`` §2.6) restated in the standard γ̇: the yield stress of
+DualSPHysics v5.0's semantics (``docs/references.md`` §D2.6) restated in the standard γ̇: the yield stress of
 the model is τ_max (``tau_yield`` and ``m`` are not used, as in DualSPHysics), the yield branch is τ_max/γ̇, and the
 switch is where it meets Bi_multi·K:
 
@@ -37,7 +37,7 @@ value just above the switch, so that η and τ are continuous for every n (a doc
 
 **Viscosity cap.** η is finally limited to ``eta_cap``: η_app = min(η, eta_cap). The cap bounds the viscous time
 step; :func:`default_eta_cap` gives the default, K + m τ_y for n ≤ 1 (for n = 1 this is exactly η(0), so the cap
-never acts; for n < 1 it removes the divergence of K γ̇^(n−1) at rest, DualSPHysics issue #77, making the law
+never acts; for n < 1 it removes the divergence of K γ̇^(n−1) at rest, DualSPHysics/DualSPHysics#77 on GitHub, making the law
 Newtonian with viscosity K + m τ_y below the rate where η reaches it), and no cap (+∞) for n > 1 and for the
 bi-viscosity law, which are bounded at rest already (a cap K + m τ_y would clip genuine shear-thickening at
 high rates). The cap is part of the law: the analytic reference uses the same one.
@@ -229,7 +229,7 @@ def check_law(K: float, tau_y: float, m: float, n: float, tau_max: float = 0.0, 
 
 
 def dsph_sph_equivalent(K: float, m: float, n: float) -> tuple[float, float]:
-    """Standard-convention (K, m) that reproduce DualSPHysics v5.0's SPH-gradient branch (validation.md §0).
+    """Standard-convention (K, m) that reproduce DualSPHysics v5.0's SPH-gradient branch (docs/references.md §0).
 
     DualSPHysics evaluates η with |D| = γ̇/2: τ = 2^(1−n) K γ̇ⁿ + τ_y (1 − e^(−m γ̇/2)). The same stress in the
     standard convention has K' = 2^(1−n) K and m' = m/2 (τ_y unchanged). Use it to compare with DualSPHysics

@@ -1,4 +1,4 @@
-"""Analytic reference solutions for the validation cases (``reference/validation.md`` §1), SI units.
+"""Analytic reference solutions for the validation cases (``docs/references.md`` §1), SI units.
 
 Pure functions of numpy arrays. Units are any *consistent* set: dynamic (K [Pa·sⁿ], τ [Pa], body force per unit
 volume f = ρg [N/m³]) or specific (kinematic K = ``visco``, τ/ρ = ``tau_yield``, f = g) — a single fluid's
@@ -12,7 +12,7 @@ Contents
 - Newtonian start-up (Morris, Fox & Zhu 1997, J. Comput. Phys. 136:214): :func:`morris_poiseuille`,
   :func:`morris_couette`, and their steady states.
 - Steady plane Poiseuille: ideal closed forms (:func:`hb_poiseuille_ideal`, :func:`hb_poiseuille_flow_rate`) and
-  the exact profile of any law by stress inversion (:func:`poiseuille_steady`, validation.md §1(c)).
+  the exact profile of any law by stress inversion (:func:`poiseuille_steady`, docs/references.md §1(c)).
 - Free-surface flow down an incline: :func:`incline_ideal`, :func:`incline_mean_velocity_ideal`,
   :func:`incline_steady`.
 - Stratified channels: :func:`two_layer_newtonian` (closed form, §1(e)) and :func:`layered_channel_steady`
@@ -296,7 +296,7 @@ def morris_poiseuille_steady(y, L: float, F: float, nu: float) -> np.ndarray:
 
 
 def morris_poiseuille(y, t: float, L: float, F: float, nu: float) -> np.ndarray:
-    """Start-up of plane Poiseuille flow from rest (Morris, Fox & Zhu 1997, eq. 19, sign as validation.md §1(a)).
+    """Start-up of plane Poiseuille flow from rest (Morris, Fox & Zhu 1997, eq. 19, sign as docs/references.md §1(a)).
 
     u(y,t) = F/(2ν)·y(L−y) − Σ_{k≥0} 4FL²/(νπ³(2k+1)³)·sin((2k+1)πy/L)·exp(−(2k+1)²π²νt/L²), plates at 0 and L.
     Summed until the terms fall below 1e-17·u_max; at t ≤ 0 the series equals the parabola, so u = 0.
@@ -358,7 +358,7 @@ def plug_half_width(G: float, tau_y: float) -> float:
 
 
 def hb_poiseuille_ideal(y, a: float, G: float, K: float, tau_y: float = 0.0, n: float = 1.0) -> np.ndarray:
-    """Ideal Herschel-Bulkley plane Poiseuille between y = ±a (validation.md §1(b); Bird, Dai & Yarusso 1983).
+    """Ideal Herschel-Bulkley plane Poiseuille between y = ±a (docs/references.md §1(b); Bird, Dai & Yarusso 1983).
 
     u = n/(n+1)·(G/K)^(1/n)·[(a−y0)^(1+1/n) − (|y|−y0)^(1+1/n)] for |y| ≥ y0, constant in the plug |y| < y0,
     y0 = τ_y/G. Bingham: n = 1; power law: τ_y = 0; Newtonian: both. The sign of G gives the direction.
@@ -385,7 +385,7 @@ def hb_poiseuille_flow_rate(a: float, G: float, K: float, tau_y: float = 0.0, n:
 
 
 def poiseuille_steady(y, a: float, G: float, law: Law) -> np.ndarray:
-    """Exact steady plane Poiseuille of any law between y = ±a by stress inversion (validation.md §1(c)).
+    """Exact steady plane Poiseuille of any law between y = ±a by stress inversion (docs/references.md §1(c)).
 
     |τ| = |G||y|, γ̇ = T⁻¹(|τ|), u(y) = [Ψ(|G|a) − Ψ(|G||y|)]/|G| with Ψ = Φ∘T⁻¹ (module docstring), signed by G.
     For the HBP law u_centre = u_plug(Bingham) + τ_y/(|G| m) exactly (n = 1, no active cap).
@@ -428,7 +428,7 @@ def poiseuille_flow_rate(a: float, G: float, law: Law) -> float:
 # =================================================================================================================
 
 def incline_ideal(z, h: float, Gs: float, K: float, tau_y: float = 0.0, n: float = 1.0) -> np.ndarray:
-    """Uniform ideal Herschel-Bulkley flow down an incline (validation.md §1(d); e.g. Coussot 1994):
+    """Uniform ideal Herschel-Bulkley flow down an incline (docs/references.md §1(d); e.g. Coussot 1994):
 
     τ(z) = G_s(h − z); plug thickness h_p = τ_y/G_s at the top; h0 = h − h_p;
     u = n/(n+1)·(G_s/K)^(1/n)·[h0^(1+1/n) − (h0 − z)^(1+1/n)] for z ≤ h0, u_s = u(h0) above.
@@ -474,7 +474,7 @@ def incline_flow_rate(h: float, Gs: float, law: Law) -> float:
 
 def two_layer_newtonian(y, H: float, h1: float, mu1: float, mu2: float, f1: float, f2: float,
                         U: float = 0.0) -> np.ndarray:
-    """Two immiscible Newtonian layers between no-slip plates y = 0 and H (validation.md §1(e)).
+    """Two immiscible Newtonian layers between no-slip plates y = 0 and H (docs/references.md §1(e)).
 
     Layer 1 (0 ≤ y ≤ h1: μ1, body force f1 = ρ1 g_x) under layer 2 (μ2, f2); top plate moving at U:
     u1 = −f1 y²/(2μ1) + A1 y, u2 = −f2 y²/(2μ2) + A2 y + B2,
@@ -503,7 +503,7 @@ def _layer_du(law: Law, f: float, tau_a, y_a, y):
 
 
 class LayeredChannel:
-    """Steady stratified channel flow of N layers of any laws between two walls (validation.md §1(e)), solved once.
+    """Steady stratified channel flow of N layers of any laws between two walls (docs/references.md §1(e)), solved once.
 
     ``edges`` = [y_0, y_1, …, y_N]: walls at y_0 and y_N, interfaces between; layer i (y_i ≤ y ≤ y_{i+1}) has
     the :class:`Law` ``laws[i]`` and the driving force per unit volume ``forces[i]`` (ρ_i g_x, dynamic units).

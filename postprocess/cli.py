@@ -236,7 +236,7 @@ def report(dirout, outdir, compare_dir, kind, overrides, part):
 
 
 @main.command()
-@click.option("--quick", is_flag=True, help="the coarse variants (make validate-quick) [validation.md §3 resolutions]")
+@click.option("--quick", is_flag=True, help="the coarse variants (make validate-quick) [docs/references.md §3 resolutions]")
 @click.option("--only", default=None, metavar="CASES", help="comma-separated base cases to run [all]")
 @click.option("--no-run", is_flag=True, help="only collect the existing runs (no make)")
 @click.option("--convergence", "conv", default=None, metavar="CASE",

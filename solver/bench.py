@@ -10,7 +10,7 @@ Cases (built with gencase from ``cases/``, the DualSPHysics peer set-ups of ``re
   DualSPHysics: 4,600 × 1,412 steps in 7.53 s = 0.86 M particle-steps/s.
 - ``PoiseuilleBinghamHBPMorris`` / ``PoiseuilleBinghamHBP``: the same channel with the Bingham phase (τ_y 1e-4,
   m 1), FDA gradient, Morris / stress-divergence operator (nnsph: the pair-stress form), to t = 0.02 s.
-  DualSPHysics: 0.85 M / 0.70 M particle-steps/s (issue 4's targets).
+  DualSPHysics: 0.85 M / 0.70 M particle-steps/s (the targets nnsph measures itself against).
 
 For each: particles, steps, wall time, particle-steps/s, pair interactions/s (pairs within 2h evaluated per force
 pass — a Symplectic step makes two passes), bytes of solver arrays per particle. JIT compilation is excluded (a
@@ -46,7 +46,7 @@ CASES = {
     "CaseDamBreak2D": {"tmax": 0.05, "peer": 1.35e6, "peer_note": "DualSPHysics 5.0 CPU, 2 threads"},
     "PoiseuilleNewtHBPMorris": {"tmax": 0.02, "peer": 4600 * 1412 / 7.53, "peer_note": "DualSPHysics NN 5.0 CPU, "
                                                                                         "2 threads (Morris)"},
-    # issue 4's speed targets: the Bingham Poiseuille, FDA gradient, Morris and SPH-stress operators
+    # the speed targets (DualSPHysics' own throughput on this machine): the Bingham Poiseuille, FDA gradient, Morris and SPH-stress operators
     "PoiseuilleBinghamHBPMorris": {"tmax": 0.02, "peer": 4600 * 1754 / 9.48,
                                    "peer_note": "DualSPHysics NN 5.0 CPU, 2 threads (FDA + Morris)"},
     "PoiseuilleBinghamHBP": {"tmax": 0.02, "peer": 4600 * 1755 / 11.55,

@@ -3,7 +3,7 @@
     P = B_k [(ρ/ρ_k)^γ_k - 1],   B_k = c_k² ρ_k / γ_k
 
 for a fluid particle of phase k; boundary particles (table entry ``nph``) use the case's global ρ0, B and γ, as in
-DualSPHysics (reference/dualsphysics.md §2.3).
+DualSPHysics (docs/references.md §D2.3).
 """
 
 from __future__ import annotations

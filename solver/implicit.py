@@ -2,7 +2,7 @@
 
 Explicit SPH viscosity is stable only for dt ≲ 0.3 h²/ν_max (:func:`nnsph.kernels.laplacian_stability_limit`);
 in a viscoplastic plug ν_max = (K + mτ_y)/ρ makes that millions of steps (Lapillonne et al. 2025, GMD 18:7059;
-DualSPHysics issue #77). Here the viscous term is split from the rest of the step (Lie splitting): the explicit integrator advances pressure, gravity and continuity to
+DualSPHysics/DualSPHysics#77). Here the viscous term is split from the rest of the step (Lie splitting): the explicit integrator advances pressure, gravity and continuity to
 v*, then the viscous update solves, with η frozen (Picard),
 
     m_i v_i - dt Σ_j w_ij (v_j - v_i) = m_i v*_i,      w_ij = m_i m_j K_ij c_ij,                        (1)

@@ -1,5 +1,5 @@
 """Time integration: Symplectic (position Verlet, predictor–corrector) and Verlet with an Euler step every
-``VerletSteps`` steps (DualSPHysics semantics, reference/dualsphysics.md §2.10), with shifting, the DBC density
+``VerletSteps`` steps (DualSPHysics semantics, docs/references.md §D2.10), with shifting, the DBC density
 clamp and the exclusion checks (§2.13) done in the same pass.
 
 Symplectic (Monaghan 2005; Leimkuhler & Matthews 2015), forces evaluated at n and at n+½:

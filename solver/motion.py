@@ -1,5 +1,5 @@
-"""Prescribed motion of moving boundaries (``<motion>``), with DualSPHysics semantics (reference/dualsphysics.md
-§1.6; JMotionObj::ProcesTime).
+"""Prescribed motion of moving boundaries (``<motion>``), with DualSPHysics semantics (docs/references.md
+§D1.6; JMotionObj::ProcesTime).
 
 The resolved case keeps the ``<motion>`` with ``objreal ref`` = moving-block index (gencase renumbers them). It is
 parsed once, at start-up, into a :class:`Motion`: per moving block a chain of movements (``begin mov start

@@ -1,4 +1,4 @@
-"""Periodic boundaries (DualSPHysics semantics, reference/dualsphysics.md §2.12).
+"""Periodic boundaries (DualSPHysics semantics, docs/references.md §D2.12).
 
 On a periodic axis a the domain is ``[lo_a, lo_a + L_a)`` with ``L_a`` = particle extent + dp (computed once from
 the initial particles). A particle leaving through the upper face is moved by the image shift

@@ -461,8 +461,8 @@ class Simulation:
         return dt
 
     def _move_boundaries(self, dt: float) -> None:
-        """<motion> (solver/motion.py): after the integrator, as DualSPHysics' RunMotion(stepdt) (dualsphysics.md
-        §2.10), the moving boundary particles are carried by their block's motion over [t, t + dt] and get
+        """<motion> (solver/motion.py): after the integrator, as DualSPHysics' RunMotion(stepdt) (docs/references.md
+        §D2.10), the moving boundary particles are carried by their block's motion over [t, t + dt] and get
         v = Δx/dt; the integrators never move boundaries. Periodic images follow at the next sort."""
         p, d = self.p, self.domain
         mats, moved = self.motion.increments(self.t, dt)

@@ -1,4 +1,4 @@
-"""The time step (DualSPHysics ``DtVariable``, reference/dualsphysics.md §2.11; Monaghan & Kos 1999):
+"""The time step (DualSPHysics ``DtVariable``, docs/references.md §D2.11; Monaghan & Kos 1999):
 
     dt = CFL · min(dt_f, dt_cv, dt_ν)
     dt_f  = sqrt(h / |a|_max)                              force condition (|a| without gravity, fluid)

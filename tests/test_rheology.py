@@ -178,7 +178,7 @@ def test_explicit_cap_on_any_law():
 @pytest.mark.parametrize("n", [1.0, 0.41, 1.5])
 def test_dualsphysics_sph_convention_equivalence(n):
     """DualSPHysics' SPH branch (|D| = γ̇/2, η = K|D|^(n−1) + τ_y/(2|D|)(1−e^(−m|D|))) == the standard law
-    with K' = 2^(1−n)K and m' = m/2 (validation.md §0)."""
+    with K' = 2^(1−n)K and m' = m/2 (docs/references.md §0)."""
     K, ty, m = 0.1, 0.04, 10.0
     Kp, mp = R.dsph_sph_equivalent(K, m, n)
     for g in GD[::10]:

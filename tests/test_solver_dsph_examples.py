@@ -1,4 +1,4 @@
-"""DualSPHysics' own non-Newtonian examples run through gencase → nnsolve (issue 4): CaseLockGateNN (SPH gradient +
+"""DualSPHysics' own non-Newtonian examples run through gencase → nnsolve: CaseLockGateNN (SPH gradient +
 stress divergence, moving gate) and CaseWetDambreak2DNN (two phases, FDA + Morris) at dp = 0.02 (the published
 dp is 0.01: 4× fewer particles) for a documented short time (TIME below): no particle lost, every phase's
 particle count and mass exactly conserved, all fields finite, the fluid moving. The full runs (dp 0.01 to

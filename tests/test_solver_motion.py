@@ -58,7 +58,7 @@ AXZ = '<axisp1 x="0" y="0" z="0"/><axisp2 x="0" y="0" z="1"/>'
 # -- the rotation matrix: DualSPHysics JMatrix4::MatrixRot, written out as in the reference ----------------------
 def _dsph_matrix_rot(ang_deg, p1, p2):
     """JMatrix4::MatrixRot(ang, p1, p2) = T(p1)·Rx·Ry·Rz·Ry⁻¹·Rx⁻¹·T(-p1) with the factors of the reference
-    (reference/dualsphysics.md §1.6, NN/JMatrix4.h), as 4×4 matrices."""
+    (docs/references.md §D1.6, NN/JMatrix4.h), as 4×4 matrices."""
     rad = ang_deg * DEG
     v = np.asarray(p2, float) - np.asarray(p1, float)
     L, L1 = np.linalg.norm(v), math.hypot(v[1], v[2])

@@ -1,4 +1,4 @@
-"""Non-Newtonian rheology in the solver (issue 4): the SPH velocity-gradient pre-pass and the law in the kernels
+"""Non-Newtonian rheology in the solver: the SPH velocity-gradient pre-pass and the law in the kernels
 (= nnsph.rheology.eta_app), the Newtonian limit, multiphase mass conservation and a coarse Bingham Poiseuille
 against the exact regularised profile (slow)."""
 

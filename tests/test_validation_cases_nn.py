@@ -1,4 +1,4 @@
-"""Issue 4, the single-phase / two-layer validation targets: the error sources found in CaseHBPoiseuille05/15,
+"""The single-phase / two-layer validation targets: the error sources found in CaseHBPoiseuille05/15,
 CasePowerLawPoiseuille and CaseTwoLayerPoiseuille (docs/cases.md, "Measured errors and their causes").
 
 - The no-slip drag of a DBC wall on a phase whose density ρ_k differs from the reference ρ0 of the boundary

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- 2D dam break: water column 1 m wide x 2 m high at the left of a 4 m x 3 m tank (one boundary layer on bottom, left, right), dp=0.01; the DualSPHysics peer bench set-up (reference/bench_peer_cases/DamBreak2D.xml) -->
+<!-- 2D dam break: water column 1 m wide x 2 m high at the left of a 4 m x 3 m tank (one boundary layer on bottom, left, right), dp=0.01; the DualSPHysics peer bench set-up (the DualSPHysics peer bench input DamBreak2D.xml) -->
 <case>
     <casedef>
         <constantsdef>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- DualSPHysics peer bench case PoiseuilleBinghamHBP (reference/bench_peer_cases/PoiseuilleBinghamHBP.xml): plates z=0 and z=1e-3 m, periodic in x over 2.5e-3 m, dp=2.5e-5, 100 x 40 fluid + 3 wall layers top and bottom -->
+<!-- DualSPHysics peer bench case PoiseuilleBinghamHBP (its input PoiseuilleBinghamHBP.xml): plates z=0 and z=1e-3 m, periodic in x over 2.5e-3 m, dp=2.5e-5, 100 x 40 fluid + 3 wall layers top and bottom -->
 <case>
     <casedef>
         <constantsdef>
