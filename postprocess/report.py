@@ -557,7 +557,7 @@ def fig_compare_eta(eta: dict | None, kind: str) -> str | None:
 def fig_compare_history(hist: dict | None, ref: dict | None, kind: str) -> str | None:
     """The start-up centre-line velocity u_c(t) per part against the reference history, and its relative error
     (``history_<kind>.csv``: ``t, uc_sph, uc_ref, rel_error, count``; ``history_ref_<kind>.csv``: ``t, uc_ref``,
-    written by ``nnpost compare`` for a case with a start-up reference, :func:`postprocess.compare.startup_metrics`).
+    written by ``nnpost compare`` for a case with a start-up reference, :func:`postprocess.benchmarks.lapillonne.startup_metrics`).
     The shaded band is the window of the max-error metric, t ∈ [0.01, 1] s."""
     if not hist or "uc_sph" not in hist or not len(hist["uc_sph"]):
         return None
