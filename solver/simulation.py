@@ -512,6 +512,18 @@ class Simulation:
                        f"{idx.size} particle(s) affected — try a smaller CFL or DtFixed")
 
     # -- output ----------------------------------------------------------------------------------------------------
+    def field_by_idp(self, name: str) -> np.ndarray:
+        """The particle field ``name`` of the current state (``pos``, ``vel``, ``rho``, ``ace``, ``eta``, ``gdot`` …,
+        in the state's dtype) indexed by particle id: row ``idp`` belongs to particle ``idp`` (``np_total`` rows;
+        periodic images left out; a row whose particle is not in the state stays 0). No side effect: unlike
+        :meth:`snapshot_arrays` it neither sorts nor recomputes η."""
+        p = self.p
+        arr = getattr(p, name) if hasattr(p, name) else getattr(self, name)
+        real = np.nonzero(p.img[: p.m] == 0)[0]
+        out = np.zeros((self.np_total,) + arr.shape[1:], arr.dtype)
+        out[p.idp[real]] = arr[real]
+        return out
+
     def snapshot_arrays(self, with_shear: bool = True) -> dict[str, np.ndarray]:
         """The current state as snapshot arrays (sorted by idp)."""
         p, tab = self.p, self.tab

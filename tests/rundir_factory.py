@@ -20,6 +20,7 @@ Use it as a library (``from rundir_factory import make_channel_run``) or through
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -27,8 +28,9 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from nnsph.case import Block, Case, Constants, Phase
-from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, part_name, write_snapshot
+from conftest import make_case, make_constants, make_phase, write_run
+from nnsph.case import Block, Case
+from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID
 
 RUN_CSV_COLUMNS = ("time", "steps", "dt_min", "dt_mean", "dt_max", "particles", "excluded", "wall_time",
                    "particle_steps_per_s", "eta_max", "dt_limit")
@@ -104,23 +106,21 @@ def channel_case(name="Channel", dim=2, dp=0.05, H=1.0, L=0.5, W=0.2, rho_phase=
     nf1 = len(pf) - nf0
     fluidcount = 10
     rho0 = rho_phase[0]
-    mass = rho0 * dp ** dim
-    constants = Constants(dim=dim, data2dposy=0.0, gravity=(0.1, 0.0, 0.0), cflnumber=0.1, gamma=gamma,
-                          rhop0=rho0, dp=dp, h=float(np.sqrt(dim) * dp), b=cs0 ** 2 * rho0 / gamma, cs0=cs0,
-                          massbound=mass, massfluid=mass, speedsound=cs0, coefh=1.0)
+    constants = make_constants(dim=dim, dp=dp, gravity=(0.1, 0.0, 0.0), rhop0=rho0, cs0=cs0, gamma=gamma, cfl=0.1,
+                               coefh=1.0, h=math.sqrt(dim) * dp, speedsound=cs0)
     blocks = [Block("fixed", 0, fluidcount + 1, 0, nb),
               Block("fluid", 0, 1, nb, nf0),
               Block("fluid", 1, 2, nb + nf0, nf1)]
-    phases = [Phase(mkfluid=k, rhop=rho_phase[k], visco=nu_phase[k], tau_yield=tauy_phase[k],
-                    hbp_m=hbp_m if tauy_phase[k] > 0 else 0.0, hbp_n=1.0, csound=cs0, gamma=gamma)
+    phases = [make_phase(mkfluid=k, rhop=rho_phase[k], visco=nu_phase[k], tau_yield=tauy_phase[k],
+                         hbp_m=hbp_m if tauy_phase[k] > 0 else 0.0, hbp_n=1.0, csound=cs0, gamma=gamma)
               for k in range(2)]
     params = {"RheologyTreatment": 2, "StepAlgorithm": 2, "TimeMax": timemax, "TimeOut": timeout,
               "XPeriodicIncZ": 0.0}
     if dim == 3:
         params["YPeriodicIncZ"] = 0.0
-    case = Case(name=name, constants=constants, blocks=blocks, phases=phases, parameters=params,
-                domain_min=(0.0, 0.0 if dim == 2 else 0.0, -nlayers * dp),
-                domain_max=(L, 0.0 if dim == 2 else W, H + nlayers * dp), fluidcount=fluidcount)
+    case = make_case(constants, name=name, blocks=blocks, phases=phases, parameters=params,
+                     domain=((0.0, 0.0, -nlayers * dp), (L, 0.0 if dim == 2 else W, H + nlayers * dp)),
+                     fluidcount=fluidcount)
     pos = np.vstack([pb, pf])
     n = len(pos)
     arrays = {
@@ -142,11 +142,10 @@ def make_channel_run(path: str | Path, nparts: int = 5, dim: int = 2, dp: float 
     then its central difference). ``case_kw`` go to :func:`channel_case` (L, rho_phase, nu_phase, tauy_phase ...).
     """
     path = Path(path)
-    path.mkdir(parents=True, exist_ok=True)
     timeout = case_kw.pop("timeout", 0.25)
     case, base = channel_case(dim=dim, dp=dp, H=H, timeout=timeout, timemax=timeout * (nparts - 1),
                               **case_kw)
-    case.write(path / "Run.xml")
+    parts, outs = [], {}
     ph = case.phases
     run = ChannelRun(path=path, case=case, times=[], H=H, umax=umax, tau=tau, drho=drho,
                      rho_phase=tuple(p.rhop for p in ph), nu_phase=tuple(p.visco for p in ph),
@@ -169,20 +168,19 @@ def make_channel_run(path: str | Path, nparts: int = 5, dim: int = 2, dp: float 
         eta = np.zeros(len(z))
         eta[fluid] = run.eta(z[fluid], t)
         arrays = dict(base, vel=vel, rho=rho, press=press, shear_rate=g, eta=eta, yielded=g > 0.1)
-        meta = {"time": t, "step": int(round(t / dt)), "dt": dt, **case.meta()}
         # interval i excludes i particles (the first fluid ids: x = dp/2, from the bottom up)
         nout = i if excluded else 0
         before, total = sum(run.excluded_per_part), sum(run.excluded_per_part) + nout
         fluid_ids = np.nonzero(fluid)[0]
         alive = np.ones(len(z), bool)
         alive[fluid_ids[:total]] = False
-        write_snapshot(path / "data" / part_name(i), {k: v[alive] for k, v in arrays.items()}, meta)
+        parts.append((t, int(round(t / dt)), dt, {k: v[alive] for k, v in arrays.items()}))
         run.times.append(t)
         if nout:
             idx = fluid_ids[before:total]
             out = {k: v[idx] for k, v in arrays.items()}
             out["reason"] = np.full(nout, 1 + (i % 4), np.uint8)
-            write_snapshot(path / "data" / part_name(i, out=True), out, meta)
+            outs[i] = out
         run.excluded_per_part.append(nout)
         if i > 0:
             steps = int(round(timeout / dt))
@@ -191,6 +189,7 @@ def make_channel_run(path: str | Path, nparts: int = 5, dim: int = 2, dp: float 
                          "particles": int(alive.sum()), "excluded": nout,
                          "wall_time": 0.5 * i, "particle_steps_per_s": len(z) * steps / 0.5,
                          "eta_max": float(eta.max()), "dt_limit": ("viscous", "force", "cfl")[i % 3]})
+    write_run(path, case, parts, outs)
     if run_csv:
         with open(path / "Run.csv", "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=RUN_CSV_COLUMNS)

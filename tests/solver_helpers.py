@@ -1,5 +1,6 @@
-"""Test helpers for the solver: resolved cases and initial particle states built programmatically (lattices of
-particles), so the solver tests do not depend on gencase."""
+"""Test helpers for the solver: resolved cases (the shared factory of ``conftest.py``) and initial particle states
+built programmatically (lattices of particles), so the solver tests do not depend on gencase. ``lattice`` is
+re-exported from ``conftest``."""
 
 from __future__ import annotations
 
@@ -7,40 +8,24 @@ import math
 
 import numpy as np
 
-from nnsph.case import Block, Case, Constants, Phase
+from conftest import lattice, make_constants, make_phase
+from conftest import make_case as conftest_make_case
+from nnsph.case import Block, Case, Phase
 from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, Snapshot
-
-
-def lattice(lo, hi, dp, dim=2, y0=0.0, tol=1e-6):
-    """Nodes lo + k·dp inside the closed box [lo, hi] (x, z in 2D at y = y0; x, y, z in 3D)."""
-    axes = []
-    for a in range(3):
-        if dim == 2 and a == 1:
-            axes.append(np.array([y0]))
-            continue
-        n = int(math.floor((hi[a] - lo[a]) / dp + tol)) + 1
-        axes.append(lo[a] + dp * np.arange(n))
-    g = np.meshgrid(*axes, indexing="ij")
-    return np.stack([c.ravel() for c in g], axis=1)
 
 
 def make_case(name="T", dim=2, dp=0.01, coefh=1.0, gravity=(0.0, 0.0, -9.81), rhop0=1000.0, cs0=20.0,
               gamma=7.0, cfl=0.2, parameters=None, phases=None, domain=None) -> Case:
-    """A resolved Case with DualSPHysics' derived constants (h = coefh·sqrt(D)·dp, B = cs0²ρ0/γ, m = ρ0 dp^D)."""
-    h = coefh * math.sqrt(dim * dp * dp)
-    mass = rhop0 * dp ** dim
-    c = Constants(dim=dim, data2dposy=0.0, gravity=tuple(gravity), cflnumber=cfl, gamma=gamma, rhop0=rhop0, dp=dp,
-                  h=h, b=cs0 * cs0 * rhop0 / gamma, cs0=cs0, massbound=mass, massfluid=mass, coefh=coefh)
+    """A resolved Case for a solver run (conftest's factory) with these defaults: Symplectic, Wendland, artificial
+    viscosity 0.01, TimeMax 1 s, TimeOut 0.1 s."""
     params = {"StepAlgorithm": 2, "Kernel": 2, "ViscoTreatment": 1, "Visco": 0.01, "TimeMax": 1.0, "TimeOut": 0.1}
     params.update(parameters or {})
-    dmin, dmax = domain if domain is not None else ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    return Case(name=name, constants=c, blocks=[], phases=list(phases or []), parameters=params,
-                domain_min=tuple(dmin), domain_max=tuple(dmax))
+    c = make_constants(dim=dim, dp=dp, gravity=gravity, rhop0=rhop0, cs0=cs0, gamma=gamma, cfl=cfl, coefh=coefh)
+    return conftest_make_case(c, name=name, phases=phases or [], parameters=params, domain=domain)
 
 
 def newtonian_phase(mkfluid=0, rhop=1000.0, visco=1e-6, csound=20.0, gamma=7.0) -> Phase:
-    return Phase(mkfluid=mkfluid, rhop=rhop, visco=visco, tau_yield=0.0, hbp_m=0.0, hbp_n=1.0, csound=csound,
-                 gamma=gamma)
+    return make_phase(mkfluid=mkfluid, rhop=rhop, visco=visco, csound=csound, gamma=gamma)
 
 
 def build(case: Case, groups) -> tuple[Case, Snapshot]:

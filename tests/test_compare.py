@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from nnsph.case import Block, Case, Constants, Phase
+from conftest import make_case, make_constants, make_phase, write_run
+from nnsph.case import Block
 from nnsph.errors import NnsphError
 from nnsph.rundir import RunDir
 from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, TYPE_MOVING, part_name, write_snapshot
@@ -64,18 +65,16 @@ def make_run(path, phases, H=1.0, dp=0.025, gravity=(0.1, 0.0, 0.0), u=None, eta
     typ = np.concatenate(types).astype(np.uint8)
     n = len(pos)
     rho0 = phases[0].rhop if phases else 1000.0
-    mass = rho0 * dp ** 2
-    const = Constants(dim=2, data2dposy=0.0, gravity=gravity, cflnumber=0.1, gamma=7.0, rhop0=rho0, dp=dp,
-                      h=math.sqrt(2) * dp, b=100.0 * rho0 / 7, cs0=10.0, massbound=mass, massfluid=mass)
-    case = Case(name="Synthetic", constants=const, blocks=blocks, phases=list(phases),
-                parameters={"RheologyTreatment": 2, "XPeriodicIncZ": 0.0, **(params or {})},
-                domain_min=(0, 0, -3 * dp), domain_max=(nx * dp, 0, H + 3 * dp), fluidcount=FLUIDCOUNT)
-    path.mkdir(parents=True, exist_ok=True)
-    case.write(path / "Run.xml")
+    const = make_constants(dim=2, dp=dp, gravity=gravity, rhop0=rho0, cs0=10.0, gamma=7.0, cfl=0.1,
+                           h=math.sqrt(2) * dp)
+    case = make_case(const, name="Synthetic", blocks=blocks, phases=phases,
+                     parameters={"RheologyTreatment": 2, "XPeriodicIncZ": 0.0, **(params or {})},
+                     domain=((0, 0, -3 * dp), (nx * dp, 0, H + 3 * dp)), fluidcount=FLUIDCOUNT)
     base = {"idp": np.arange(n, dtype=np.uint32), "pos": pos, "type": typ,
             "mk": np.concatenate(mks).astype(np.uint16), "phase": np.concatenate(phase_arr).astype(np.uint8),
             "rho": np.full(n, rho0)}
     fl = typ == TYPE_FLUID
+    parts = []
     for i, ti in enumerate([0.0, t]):
         vel = np.zeros((n, 3))
         if i == 1 and u is not None:
@@ -86,17 +85,16 @@ def make_run(path, phases, H=1.0, dp=0.025, gravity=(0.1, 0.0, 0.0), u=None, eta
             e = np.zeros(n)
             e[fl] = eta(pos[fl, 2])
             arrays["eta"] = e
-        meta = {"time": ti, "step": i, "dt": 1e-4, **case.meta()}
-        write_snapshot(path / "data" / part_name(i), arrays, meta)
-    return RunDir(path)
+        parts.append((ti, i, 1e-4, arrays))
+    return write_run(path, case, parts)
 
 
 def newtonian(nu=0.1, rho=1000.0, mk=0):
-    return Phase(mkfluid=mk, rhop=rho, visco=nu, hbp_m=0.0, hbp_n=1.0, csound=10.0, gamma=7.0)
+    return make_phase(mkfluid=mk, rhop=rho, visco=nu, csound=10.0, gamma=7.0)
 
 
 def hbp_phase(nu=0.1, ty=0.04, m=10.0, n=1.0, rho=1000.0, mk=0, **kw):
-    return Phase(mkfluid=mk, rhop=rho, visco=nu, tau_yield=ty, hbp_m=m, hbp_n=n, csound=10.0, gamma=7.0, **kw)
+    return make_phase(mkfluid=mk, rhop=rho, visco=nu, tau_yield=ty, hbp_m=m, hbp_n=n, csound=10.0, gamma=7.0, **kw)
 
 
 # =================================================================================================================

@@ -31,12 +31,7 @@ def _fluid_block(n=30, dp=0.02, params=None, coefh=1.0, kernel=2, gravity=(0, 0,
 
 
 def _by_idp(sim, name):
-    p = sim.p
-    real = np.nonzero(p.img[: p.m] == 0)[0]
-    arr = getattr(p, name)
-    out = np.zeros((sim.np_total,) + arr.shape[1:], arr.dtype)
-    out[p.idp[real]] = arr[real]
-    return out
+    return sim.field_by_idp(name)
 
 
 def _interior(snap, margin):

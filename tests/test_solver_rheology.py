@@ -104,10 +104,8 @@ def test_prepass_and_implicit_sweep_read_the_same_shear_rate():
             sim.visc_solver.build(sim)
         else:
             sim.update_viscosity()
-        p = sim.p
-        real = (p.img[: p.m] == 0) & (p.ph[: p.m] != sim.nph)
-        order = np.argsort(p.idp[: p.m][real])
-        gd[integration] = (p.pos[: p.m, 2][real][order], sim.gdot[: p.m][real][order])
+        fl = sim.field_by_idp("ph") != sim.nph         # every idp is in the state: no particle left yet
+        gd[integration] = (sim.field_by_idp("pos")[fl, 2], sim.field_by_idp("gdot")[fl])
         h = sim.h
     z, ge = gd["explicit"]
     gi = gd["implicit"][1]
@@ -250,11 +248,7 @@ def test_stress_divergence_newtonian_startup():
 
 
 def _by_idp(sim, name):
-    p = sim.p
-    real = np.nonzero(p.img[: p.m] == 0)[0]
-    out = np.zeros((sim.np_total,) + getattr(p, name).shape[1:])
-    out[p.idp[real]] = getattr(p, name)[real]
-    return out
+    return sim.field_by_idp(name).astype(np.float64)
 
 
 @pytest.mark.parametrize("vgt, law", [(2, {}), (1, dict(tau_yield=1e-12, hbp_m=1.0))])

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nnsph.case import Block, Case, Constants, Phase
+from conftest import make_case, make_constants, make_phase, write_run
+from nnsph.case import Block
 from nnsph.errors import NnsphError
-from nnsph.rundir import RunDir
-from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, part_name, write_snapshot
+from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID
 from postprocess import validate as V
 from postprocess.benchmarks import slump as S
 
@@ -36,7 +36,6 @@ def write_slump_run(path, dp=0.002, deposit=None, speed=lambda t: math.exp(-t / 
     x_end): part 0 = the square release, the later parts = ``deposit`` (x, z) [default the exact Liu & Mei shape on
     the lattice] moving with u_x = speed(t)·x/x_f."""
     path = Path(path)
-    (path / "data").mkdir(parents=True, exist_ok=True)
     n = int(round(SIDE / dp))
     release = np.array([((i + 0.5) * dp, (k + 0.5) * dp) for i in range(n) for k in range(n)])
     if deposit is None:
@@ -47,16 +46,14 @@ def write_slump_run(path, dp=0.002, deposit=None, speed=lambda t: math.exp(-t / 
     end = [(x_end + x, z) for x in rows for z in np.arange(0, 0.05, dp) + 0.5 * dp]
     bound = np.array(floor + left + end)
     nb = len(bound)
-    mass = RHO * dp * dp
-    constants = Constants(dim=2, data2dposy=0.0, gravity=(0.0, 0.0, -G), cflnumber=0.2, gamma=7.0, rhop0=RHO, dp=dp,
-                          h=math.sqrt(2) * dp, b=20.0 ** 2 * RHO / 7, cs0=20.0, massbound=mass, massfluid=mass,
-                          speedsound=20.0, coefh=1.0)
-    phase = Phase(mkfluid=0, rhop=RHO, visco=1e-3, tau_yield=TAUY, hbp_m=20.0, hbp_n=1.0, csound=20.0, gamma=7.0)
-    case = Case(name="Slump", constants=constants,
-                blocks=[Block("fixed", 0, 11, 0, nb), Block("fluid", 0, 1, nb, len(release))], phases=[phase],
-                parameters={"RheologyTreatment": 2, "StepAlgorithm": 2, "TimeMax": times[-1], "TimeOut": 0.25},
-                domain_min=(-3 * dp, 0.0, -3 * dp), domain_max=(x_end + 3 * dp, 0.0, 0.15), fluidcount=10)
-    case.write(path / "Run.xml")
+    constants = make_constants(dim=2, dp=dp, gravity=(0.0, 0.0, -G), rhop0=RHO, cs0=20.0, gamma=7.0, cfl=0.2,
+                               coefh=1.0, h=math.sqrt(2) * dp, speedsound=20.0)
+    phase = make_phase(mkfluid=0, rhop=RHO, visco=1e-3, tau_yield=TAUY, hbp_m=20.0, hbp_n=1.0, csound=20.0, gamma=7.0)
+    case = make_case(constants, name="Slump",
+                     blocks=[Block("fixed", 0, 11, 0, nb), Block("fluid", 0, 1, nb, len(release))], phases=[phase],
+                     parameters={"RheologyTreatment": 2, "StepAlgorithm": 2, "TimeMax": times[-1], "TimeOut": 0.25},
+                     domain=((-3 * dp, 0.0, -3 * dp), (x_end + 3 * dp, 0.0, 0.15)), fluidcount=10)
+    parts = []
     for i, t in enumerate(times):
         fl = release if i == 0 else deposit
         pos2 = np.vstack([bound, fl])
@@ -70,9 +67,8 @@ def write_slump_run(path, dp=0.002, deposit=None, speed=lambda t: math.exp(-t / 
                   "type": np.concatenate([np.full(nb, TYPE_FIXED), np.full(len(fl), TYPE_FLUID)]).astype(np.uint8),
                   "mk": np.concatenate([np.full(nb, 11), np.full(len(fl), 1)]).astype(np.uint16),
                   "phase": np.zeros(nt, np.uint8)}
-        write_snapshot(path / "data" / part_name(i), arrays, {"time": float(t), "step": i, "dt": 1e-4,
-                                                               **case.meta()})
-    return RunDir(path)
+        parts.append((float(t), i, 1e-4, arrays))
+    return write_run(path, case, parts)
 
 
 # -- the theory -------------------------------------------------------------------------------------------------

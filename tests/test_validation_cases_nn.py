@@ -45,10 +45,7 @@ def _wall_shear(rhop0, rhop, vgt, law, dp=0.02, n=16, rate=0.5):
     case, snap = build(case, [{"kind": "fixed", "pos": wall}, {"kind": "fluid", "pos": fluid, "vel": vel}])
     sim = Simulation(case, resolve_options(case), snap)
     sim.evaluate()
-    p = sim.p
-    real = np.nonzero((p.img[: p.m] == 0))[0]
-    out = np.zeros((sim.np_total, 3))
-    out[p.idp[real]] = p.ace[real]
+    out = sim.field_by_idp("ace").astype(np.float64)
     fl = snap["type"] == 3
     return snap["pos"][fl, 2], out[fl]
 
@@ -100,10 +97,7 @@ def test_fda_pair_law_factors_match_the_solver():
         snap.arrays["vel"][:, 0] = A * (snap["pos"][:, 2] - zc) ** 2
         sim = Simulation(case, resolve_options(case), snap)
         sim.evaluate()
-        p = sim.p
-        real = np.nonzero(p.img[: p.m] == 0)[0]
-        ace = np.zeros(sim.np_total)
-        ace[p.idp[real]] = p.ace[real, 0]
+        ace = sim.field_by_idp("ace")[:, 0].astype(np.float64)
         z = snap["pos"][:, 2] - zc
         inner = (np.abs(z) > 3 * sim.h) & (np.abs(z) < z.max() - 3 * sim.h)
         exact = K * nn * (2 * A) ** nn * np.abs(z[inner]) ** (nn - 1.0)     # d/dz [K (2A|z|)^n sign z]
@@ -138,10 +132,7 @@ def _case_residual(tmp_path, name: str):
     snap.arrays["vel"][fl, 0] = A.poiseuille_steady(z[fl], a, g, law)
     sim = Simulation(case, resolve_options(case), snap)
     sim.evaluate()
-    p = sim.p
-    real = np.nonzero(p.img[: p.m] == 0)[0]
-    ace = np.zeros(sim.np_total)
-    ace[p.idp[real]] = p.ace[real, 0]
+    ace = sim.field_by_idp("ace")[:, 0].astype(np.float64)
     rows = np.round((z[fl] - wall) / dp).astype(int)
     res = {int(k): float(ace[fl][rows == k].mean() / g) for k in np.unique(rows)}
     # the innermost smooth stress: beyond the yield stress and the cap's kink (specific stresses, kinematic law)
