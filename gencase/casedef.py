@@ -31,8 +31,9 @@ import numpy as np
 from lxml import etree
 
 from nnsph import parameters as P
+from nnsph import rheology
 from nnsph.case import Block, Case, Phase
-from nnsph.errors import CaseError, closest
+from nnsph.errors import CaseError, NnsphError, closest
 from nnsph.fileio import atomic_path
 from nnsph.snapshot import TYPE_FIXED, TYPE_FLOATING, TYPE_FLUID, TYPE_MOVING, write_snapshot
 
@@ -564,6 +565,10 @@ def _clean_copy(el, **attrs):
 
 
 # ========================================================================================================== phases
+#: the DualSPHysics tags of the HBP law (a <phase> with the nnsph <law> extension takes none of them)
+LAW_TAGS = ("visco", "tau_yield", "HBP_m", "HBP_n", "tau_max", "Bi_multi")
+
+
 def read_phases(rd: _Reader, nn_el, fluid_mks: list[int]) -> list[tuple[Phase, object, set]]:
     """``<nnphases>``: (phase with csound/gamma 0 = not given, element, set of given tags), sorted by mkfluid."""
     phases = []
@@ -575,8 +580,16 @@ def read_phases(rd: _Reader, nn_el, fluid_mks: list[int]) -> list[tuple[Phase, o
         seen[mk] = ph
         vals: dict[str, object] = {}
         given: set[str] = set()
+        law_el = None
+        has_law = any(sub.tag == "law" for sub in _elements(ph))
         for sub in _elements(ph):
             tag = sub.tag
+            if tag == "law":
+                law_el = sub
+                continue
+            if tag in LAW_TAGS and has_law:
+                raise rd.error(sub, f"<{tag}> and <law> both given: a <law kind=..> phase takes its parameters "
+                                    "from <law>")
             if tag in PHASE_ALIASES:
                 if ph.find("rhop") is not None:
                     raise rd.error(sub, f"<{tag}> and <rhop> both given: <{tag}> is an alias of <rhop>")
@@ -595,6 +608,22 @@ def read_phases(rd: _Reader, nn_el, fluid_mks: list[int]) -> list[tuple[Phase, o
                 v = rd.num(sub, minimum=0.0)
             vals[tag] = v
             given.add(tag)
+        law = None
+        if law_el is not None:
+            # the nnsph law extension: the kind parses and checks its own parameters (nnsph.rheology.KINDS)
+            spec = {a: v for a, v in law_el.attrib.items() if a not in ("kind", "comment", "units_comment",
+                                                                         "active") and not a.startswith("_")}
+            try:
+                pl = rheology.PhaseLaw(law_el.get("kind"), spec, f"<law> of <phase mkfluid={mk}>")
+                if not pl.kind.xml:
+                    raise NnsphError(f"<law kind='{pl.kind.name}'> is given by the DualSPHysics phase tags "
+                                     "(visco, tau_yield, HBP_m, ...), not by <law>")
+            except NnsphError as e:
+                raise rd.error(law_el, str(e)) from None
+            law = {"kind": pl.kind.name, **pl.values}
+            vals.setdefault("visco", pl.nu_ref)
+            for tag, v in (("tau_yield", 0.0), ("HBP_m", 0.0), ("HBP_n", 1.0), ("phasetype", 0)):
+                vals.setdefault(tag, v)
         for tag in ("rhop", "visco", "tau_yield", "HBP_m", "HBP_n", "phasetype"):
             if tag not in vals:
                 raise rd.error(ph, f"missing required <{tag} value=..> in <phase mkfluid={mk}>")
@@ -607,7 +636,7 @@ def read_phases(rd: _Reader, nn_el, fluid_mks: list[int]) -> list[tuple[Phase, o
                       hbp_m=vals["HBP_m"], hbp_n=vals["HBP_n"], csound=vals.get("csound", 0.0),
                       gamma=vals.get("gamma", 0.0), tau_max=vals.get("tau_max", 0.0),
                       bi_multi=vals.get("Bi_multi", 0.0), phasetype=int(vals["phasetype"]),
-                      cohesion=vals.get("cohesion", 0.0), phi=vals.get("phi", 0.0))
+                      cohesion=vals.get("cohesion", 0.0), phi=vals.get("phi", 0.0), law=law)
         phases.append((phase, ph, given))
     phases.sort(key=lambda t: t[0].mkfluid)
     return phases

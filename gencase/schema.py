@@ -25,6 +25,7 @@ from typing import Callable
 
 from lxml import etree
 
+from nnsph import rheology
 from nnsph.errors import CaseError, closest
 
 #: attributes every element may carry
@@ -205,7 +206,11 @@ CASEDEF = _s("requiredversion", ch={
 PHASE_VALUE_TAGS = ("rhop", "csound", "gamma", "visco", "tau_yield", "tau_max", "Bi_multi", "HBP_m", "HBP_n",
                     "phasetype", "cohesion", "phi")
 PHASE_ALIASES = {"rho": "rhop", "rho_p": "rhop"}
-NNPHASES = _s(ch={"phase": _s(req=("mkfluid",), ch={t: VALUE for t in PHASE_VALUE_TAGS + tuple(PHASE_ALIASES)})},
+#: the nnsph extension <law kind="..." .../> (nnsph.rheology.KINDS: the attributes of every registered kind; each
+#: kind's own parameters are checked where the law is parsed, gencase.casedef.read_phases)
+LAW = _s(*rheology.law_attributes()[1:], req=("kind",))
+NNPHASES = _s(ch={"phase": _s(req=("mkfluid",), ch={**{t: VALUE for t in PHASE_VALUE_TAGS + tuple(PHASE_ALIASES)},
+                                                    "law": LAW})},
               single=())
 _SPECIAL_UNSUPPORTED = ("timeout", "damping", "inout", "initialize", "gauges", "wavepaddles", "shifting",
                         "chrono", "moorings", "accinputs", "mlayerpistons", "relaxationzones", "boundextrap",

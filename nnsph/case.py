@@ -80,6 +80,9 @@ class Phase:
     phasetype: int = 0
     cohesion: float = 0.0    # read, unused (as in DualSPHysics v5.0)
     phi: float = 0.0         # read, unused
+    #: the nnsph ``<law kind=... />`` extension: {"kind": name, parameter: value, ...} (kinematic/specific units;
+    #: :func:`nnsph.rheology.phase_law`); None: the HBP law of the DualSPHysics tags above
+    law: dict | None = None
 
     @property
     def b(self) -> float:
@@ -199,6 +202,9 @@ class Case:
                 pe = etree.SubElement(nn, "phase", mkfluid=str(ph.mkfluid))
                 for tag, attr in _PHASE_TAGS.items():
                     etree.SubElement(pe, tag, value=_f(getattr(ph, attr)))
+                if ph.law:
+                    etree.SubElement(pe, "law", kind=str(ph.law["kind"]),
+                                     **{k: _f(float(v)) for k, v in ph.law.items() if k != "kind"})
         pe = etree.SubElement(ex, "parameters")
         for key, val in self.parameters.items():
             etree.SubElement(pe, "parameter", key=key, value=_f(val) if isinstance(val, (int, float)) else str(val))
@@ -300,6 +306,10 @@ def load_case(path: str | Path) -> Case:
                 e = ph.find(tag)
                 if e is not None:
                     kw[attr] = num(e, kind=int if attr == "phasetype" else float)
+            law = ph.find("law")
+            if law is not None:
+                kw["law"] = {"kind": law.get("kind", "")}
+                kw["law"].update({a: num(law, a) for a in law.keys() if a != "kind"})
             phases.append(Phase(**kw))
     params = {}
     for el in ex.findall("parameters/parameter"):

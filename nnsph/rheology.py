@@ -42,6 +42,22 @@ Newtonian with viscosity K + m τ_y below the rate where η reaches it), and no 
 bi-viscosity law, which are bounded at rest already (a cap K + m τ_y would clip genuine shear-thickening at
 high rates). The cap is part of the law: the analytic reference uses the same one.
 
+**Law registry.** A phase's law is a *kind* plus a *parameter row* (:class:`PhaseLaw` on the Python side; in the
+Numba arrays one float column per phase of :data:`LAW_ROWS` rows: the kind code, the first column of its
+per-particle state, then up to :data:`LAW_PARAMS` parameters). :func:`law_eta` is the one dispatch: the solver's
+kernels (:func:`solver.interactions.rheology_pass`, the implicit sweep, the FDA force pass), the post-processing
+references (:class:`postprocess.analytic.Law`) and the NumPy helpers all evaluate η through it. How a kind is parsed
+from the case XML, checked, printed (with its dynamic equivalents) and evaluated lives with the kind, in a
+:class:`LawKind` of :data:`KINDS` (the shape of SPHinXsys' ``Viscosity::getViscosity(shear_rate)`` and of
+TrixiParticles' viscosity models). HBP / bi-viscosity is kind ``hbp``, read from DualSPHysics' own ``<phase>`` tags;
+other kinds are an nnsph extension ``<law kind="..." .../>`` inside ``<phase>`` (docs/rheology.md).
+
+**Per-particle state.** A kind may declare per-particle scalars (:attr:`LawKind.state`, e.g. a structure
+parameter). The run keeps them as the columns of one array, sorted with the particles, copied to periodic images,
+written to snapshots (under the names of :func:`state_fields`) and read back on resume, without any of those
+modules naming the field; the kind's own update rule (:func:`law_update_state`) advances them once per step from
+the shear rate of the step's rheology pass.
+
 **Units.** The law is homogeneous of degree one in (K, τ_y, τ_max, eta_cap): with kinematic K (``visco``, m²/s
 for n = 1) and specific stresses (``tau_yield``, ``tau_max``, m²/s²) it returns the kinematic η (m²/s) and the
 specific stress τ/ρ; with dynamic K [Pa·sⁿ] and stresses [Pa] it returns Pa·s and Pa.
@@ -238,16 +254,6 @@ def dsph_sph_equivalent(K: float, m: float, n: float) -> tuple[float, float]:
     return 2.0 ** (1.0 - n) * K, 0.5 * m
 
 
-def phase_law(phase, eta_cap: float | None = None) -> tuple[float, float, float, float, float, float, float]:
-    """The positional law arguments ``(K, tau_y, m, n, tau_max, bi_multi, eta_cap)`` of a :class:`nnsph.case.Phase`
-    (kinematic/specific, as stored), with the default cap when ``eta_cap`` is None or 0 (the ``ViscoCap`` rule).
-    """
-    K, ty, m, n = float(phase.visco), float(phase.tau_yield), float(phase.hbp_m), float(phase.hbp_n)
-    tmax, bm = float(phase.tau_max), float(phase.bi_multi)
-    cap = default_eta_cap(K, ty, m, n, tmax, bm) if not eta_cap else float(eta_cap)
-    return K, ty, m, n, tmax, bm, cap
-
-
 def eta_app_np(shear_rate, K, tau_y, m, n, tau_max=0.0, bi_multi=0.0, eta_cap=math.inf) -> np.ndarray:
     """NumPy convenience: :func:`eta_app` over an array of any shape (float64 copy)."""
     g = np.asarray(shear_rate, dtype=np.float64)
@@ -273,3 +279,344 @@ def yielded_np(shear_rate, K, tau_y, m, n, tau_max=0.0, bi_multi=0.0, eta_cap=ma
     out = yielded_array(flat, float(K), float(tau_y), float(m), float(n), float(tau_max), float(bi_multi),
                         float(eta_cap), np.empty(flat.shape, np.bool_))
     return out.reshape(g.shape)
+
+
+# == the law registry ===========================================================================================
+#: the Numba law table: for phase k, ``tab[base + L_KIND, k]`` = kind code, ``tab[base + L_STATE, k]`` = column of
+#: its first per-particle state scalar (-1: none), ``tab[base + L_PAR + c, k]`` = parameter c of the kind
+L_KIND, L_STATE, L_PAR = 0, 1, 2
+LAW_PARAMS = 8
+LAW_ROWS = L_PAR + LAW_PARAMS
+#: kind codes (the branch of :func:`law_eta`)
+KIND_HBP = 0
+#: a (1, 1) state array for callers whose laws carry no state (a frozen constant inside the kernels)
+NO_STATE = np.zeros((1, 1))
+
+
+@numba.njit(cache=True, inline="always")
+def law_eta(tab, base, k, gd, st, i):
+    """THE dispatch: apparent kinematic viscosity [m²/s] of the law of phase ``k`` at shear rate ``gd`` [1/s], for
+    particle ``i`` whose per-particle state is row ``i`` of ``st`` (unused by kinds without state).
+
+    ``tab[base:base + LAW_ROWS, k]`` is the law column of phase k (module docstring; :meth:`PhaseLaw.column`).
+    One branch on the kind per particle (or per pair with the FDA gradient); the kind's own function does the rest.
+    """
+    kind = tab[base + L_KIND, k]
+    b = base + L_PAR
+    if kind == KIND_HBP:
+        return eta_app(gd, tab[b, k], tab[b + 1, k], tab[b + 2, k], tab[b + 3, k], tab[b + 4, k], tab[b + 5, k],
+                       tab[b + 6, k])
+    return math.nan
+
+
+@numba.njit(cache=True)
+def law_yielded(tab, base, k, gd, st, i):
+    """True where the law of phase ``k`` flows (τ ≥ its yield stress; always for kinds without one)."""
+    kind = tab[base + L_KIND, k]
+    b = base + L_PAR
+    if kind == KIND_HBP:
+        return yielded(gd, tab[b, k], tab[b + 1, k], tab[b + 2, k], tab[b + 3, k], tab[b + 4, k], tab[b + 5, k],
+                       tab[b + 6, k])
+    return True
+
+
+@numba.njit(cache=True, parallel=True)
+def law_update_state(tab, base, ph, img, m, nph, gdot, st, dt):
+    """Advance the per-particle state of every real fluid particle over ``dt`` [s] with its law's own rule, from
+    the shear rate ``gdot`` of the step's rheology pass (called once per step; kinds without state: nothing)."""
+    for i in numba.prange(m):
+        k = ph[i]
+        if img[i] != 0 or k == nph:
+            continue
+        kind = tab[base + L_KIND, k]
+        if kind == KIND_HBP:
+            continue
+
+
+@numba.njit(cache=True)
+def _law_eta_array(tab, g, st, out):
+    for i in range(g.shape[0]):
+        out[i] = law_eta(tab, 0, 0, g[i], st, i if st.shape[0] > 1 else 0)
+    return out
+
+
+@numba.njit(cache=True)
+def _law_yielded_array(tab, g, st, out):
+    for i in range(g.shape[0]):
+        out[i] = law_yielded(tab, 0, 0, g[i], st, i if st.shape[0] > 1 else 0)
+    return out
+
+
+class Param:
+    """One parameter of a law kind: its XML attribute ``name``, kinematic ``unit``, the dynamic unit it maps to
+    (``dynamic``: × ρ; None: not scaled), its ``default`` (None: required) and a one-line ``doc``."""
+
+    __slots__ = ("name", "unit", "dynamic", "default", "doc")
+
+    def __init__(self, name, unit, dynamic, default, doc):
+        self.name, self.unit, self.dynamic, self.default, self.doc = name, unit, dynamic, default, doc
+
+
+class LawKind:
+    """A rheology law kind: its parameters (in the order of the row), its per-particle state and its rules.
+
+    Subclasses set :attr:`name`, :attr:`code` (the branch of :func:`law_eta`), :attr:`params`, :attr:`state`
+    (snapshot names of its per-particle scalars) and implement :meth:`check`; :meth:`complete` fills defaults,
+    :meth:`describe` prints it, :meth:`nu_ref` is the viscosity at rest (the phase's ``visco``)."""
+
+    name = ""
+    code = -1
+    params: tuple = ()
+    state: tuple = ()          # (name, unit, doc) of each per-particle scalar
+    xml = True                 # parsed from <law kind=...> (HBP: from DualSPHysics' phase tags)
+
+    def complete(self, values: dict, where: str) -> dict:
+        """All parameters as floats, defaults filled in; unknown or missing names are one-line errors."""
+        names = [p.name for p in self.params]
+        unknown = [k for k in values if k not in names]
+        if unknown:
+            from .errors import closest
+            raise NnsphError(f"{where}: law '{self.name}' has no parameter '{unknown[0]}'"
+                             f"{closest(unknown[0], names)}; it takes {', '.join(names)}")
+        out = {}
+        for p in self.params:
+            if p.name in values:
+                v = values[p.name]
+                try:
+                    out[p.name] = float(v)
+                except (TypeError, ValueError):
+                    raise NnsphError(f"{where}: law '{self.name}': {p.name}='{v}' is not a number") from None
+                if math.isnan(out[p.name]):
+                    raise NnsphError(f"{where}: law '{self.name}': {p.name} is NaN")
+            elif p.default is None:
+                raise NnsphError(f"{where}: law '{self.name}' needs {p.name}= ({p.doc}, {p.unit})")
+            else:
+                out[p.name] = float(p.default)
+        self.check(out, where)
+        return out
+
+    def check(self, v: dict, where: str) -> None:
+        """Raise :class:`NnsphError` for parameters outside the law's domain."""
+
+    def slots(self, v: dict) -> list[float]:
+        """The parameter row (in :attr:`params` order)."""
+        return [v[p.name] for p in self.params]
+
+    def nu_ref(self, v: dict) -> float:
+        """A reference kinematic viscosity [m²/s] (the phase's ``visco``: Newtonian fallbacks, the first dt)."""
+        raise NotImplementedError
+
+    def non_newtonian(self, v: dict) -> bool:
+        return True
+
+    def initial_state(self, v: dict) -> list[float]:
+        """The per-particle state of a fresh run."""
+        return []
+
+    def describe(self, v: dict, rho: float) -> str:
+        """One line: the law with its kinematic parameters and their dynamic equivalents (× ρ)."""
+        parts = []
+        for p in self.params:
+            x = v[p.name]
+            s = f"{p.name}={x:g}" + (f" {p.unit}" if p.unit != "-" else "")
+            if p.dynamic and math.isfinite(x) and x != 0:
+                s += f" ({x * rho:g} {p.dynamic})"
+            parts.append(s)
+        return ", ".join(parts)
+
+
+class HBPKind(LawKind):
+    """Herschel-Bulkley-Papanastasiou / bi-viscosity (module docstring), from DualSPHysics' ``<phase>`` tags."""
+
+    name = "hbp"
+    code = KIND_HBP
+    xml = False
+    params = (Param("visco", "m^2/s", "Pa s^n", None, "consistency K (kinematic)"),
+              Param("tau_yield", "m^2/s^2", "Pa", 0.0, "specific yield stress"),
+              Param("HBP_m", "s", None, 0.0, "Papanastasiou exponent"),
+              Param("HBP_n", "-", None, 1.0, "flow index"),
+              Param("tau_max", "m^2/s^2", "Pa", 0.0, "bi-viscosity yield stress (> 0 selects it)"),
+              Param("Bi_multi", "-", None, 0.0, "bi-viscosity multiplier"),
+              Param("eta_cap", "m^2/s", "Pa s", 0.0, "viscosity cap (0: the default)"))
+
+    def complete(self, values: dict, where: str) -> dict:
+        v = dict(values)
+        if "visco" in v and not v.get("eta_cap"):
+            v["eta_cap"] = default_eta_cap(float(v["visco"]), float(v.get("tau_yield", 0.0)),
+                                           float(v.get("HBP_m", 0.0)), float(v.get("HBP_n", 1.0)),
+                                           float(v.get("tau_max", 0.0)), float(v.get("Bi_multi", 0.0)))
+        return super().complete(v, where)
+
+    def check(self, v, where):
+        check_law(*self.slots(v), where=where)
+
+    def nu_ref(self, v):
+        return v["visco"]
+
+    def non_newtonian(self, v):
+        return v["tau_yield"] != 0 or v["HBP_n"] != 1 or v["tau_max"] > 0
+
+    def describe(self, v, rho):
+        K, ty, mm, nn, tmax, bm, cap = self.slots(v)
+        kind = (f"bi-viscosity tau_max={tmax:g} m^2/s^2 ({tmax * rho:g} Pa), Bi_multi={bm:g}" if tmax > 0 else
+                f"HBP tau_yield={ty:g} m^2/s^2 ({ty * rho:g} Pa), m={mm:g} s")
+        capt = "none" if math.isinf(cap) else f"{cap:g} m^2/s ({cap * rho:g} Pa s)"
+        return (f"K={K:g} ({K * rho:g} Pa s^n), n={nn:g}, {kind}; viscosity cap {capt} "
+                "(ViscoCap; default K + m*tau_y for n <= 1)")
+
+
+#: the registered kinds by name (the XML ``<law kind=...>``) and by code
+KINDS: dict[str, LawKind] = {}
+
+
+def register(kind: LawKind) -> LawKind:
+    """Add a kind to :data:`KINDS` (names and codes unique; at most :data:`LAW_PARAMS` parameters)."""
+    assert kind.name not in KINDS and all(k.code != kind.code for k in KINDS.values()), kind.name
+    assert len(kind.params) <= LAW_PARAMS, kind.name
+    KINDS[kind.name] = kind
+    return kind
+
+
+HBP = register(HBPKind())
+
+
+def law_attributes() -> tuple[str, ...]:
+    """Every attribute a ``<law kind=...>`` element may carry (the schema's list: ``kind`` + all parameters)."""
+    names = ["kind"]
+    for k in KINDS.values():
+        if k.xml:
+            names += [p.name for p in k.params if p.name not in names]
+    return tuple(names)
+
+
+def state_fields() -> dict[str, str]:
+    """Snapshot name -> unit of every per-particle state scalar of the registered kinds (the snapshot format
+    accepts these arrays, float64, one value per particle)."""
+    out = {}
+    for k in KINDS.values():
+        for name, unit, _doc in k.state:
+            out[name] = unit
+    return out
+
+
+class PhaseLaw:
+    """The law of one phase: a kind and its (complete) parameter values, kinematic/specific units."""
+
+    __slots__ = ("kind", "values", "_tab")
+
+    def __init__(self, kind: str, values: dict, where: str = "rheology"):
+        self._tab = None
+        if kind not in KINDS:
+            from .errors import closest
+            raise NnsphError(f"{where}: unknown law kind '{kind}'{closest(kind, KINDS)}; known: {', '.join(KINDS)}")
+        self.kind = KINDS[kind]
+        self.values = self.kind.complete(values, where)
+
+    def __getitem__(self, name: str) -> float:
+        return self.values[name]
+
+    def __repr__(self) -> str:
+        return f"PhaseLaw({self.kind.name!r}, {self.values!r})"
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, PhaseLaw) and other.kind is self.kind and other.values == self.values
+
+    @property
+    def row(self) -> tuple[float, ...]:
+        """The parameter row, in the order of the kind's :attr:`LawKind.params` (HBP: the positional arguments
+        ``(K, tau_y, m, n, tau_max, bi_multi, eta_cap)`` of :func:`eta_app`)."""
+        return tuple(self.kind.slots(self.values))
+
+    @property
+    def state(self) -> tuple[str, ...]:
+        return tuple(s[0] for s in self.kind.state)
+
+    @property
+    def non_newtonian(self) -> bool:
+        return self.kind.non_newtonian(self.values)
+
+    @property
+    def nu_ref(self) -> float:
+        return self.kind.nu_ref(self.values)
+
+    def initial_state(self) -> list[float]:
+        return self.kind.initial_state(self.values)
+
+    def describe(self, rho: float) -> str:
+        return self.kind.describe(self.values, rho)
+
+    def column(self, state_col: int = -1) -> np.ndarray:
+        """The law column of the Numba table (:data:`LAW_ROWS` floats; ``state_col``: first state column)."""
+        col = np.zeros(LAW_ROWS)
+        col[L_KIND] = self.kind.code
+        col[L_STATE] = state_col
+        sl = self.kind.slots(self.values)
+        col[L_PAR:L_PAR + len(sl)] = sl
+        return col
+
+    def _table(self):
+        if self._tab is None:
+            self._tab = np.ascontiguousarray(self.column(0 if self.state else -1)[:, None])
+        return self._tab
+
+    def eta_np(self, shear_rate, state=None) -> np.ndarray:
+        """η(γ̇) through :func:`law_eta` over an array (``state``: (n, nstate) per-particle state, if any)."""
+        g = np.ascontiguousarray(np.asarray(shear_rate, dtype=np.float64).ravel())
+        st = NO_STATE if state is None else np.ascontiguousarray(np.asarray(state, np.float64).reshape(g.size, -1))
+        out = _law_eta_array(self._table(), g, st, np.empty_like(g))
+        return out.reshape(np.shape(shear_rate))
+
+    def stress_np(self, shear_rate, state=None) -> np.ndarray:
+        """τ = η(γ̇)·γ̇ (odd in γ̇; specific for kinematic parameters)."""
+        g = np.asarray(shear_rate, dtype=np.float64)
+        a = np.abs(g)
+        with np.errstate(invalid="ignore"):
+            return np.where(a == 0.0, 0.0, self.eta_np(a, state) * g)
+
+    def yielded_np(self, shear_rate, state=None) -> np.ndarray:
+        g = np.ascontiguousarray(np.asarray(shear_rate, dtype=np.float64).ravel())
+        st = NO_STATE if state is None else np.ascontiguousarray(np.asarray(state, np.float64).reshape(g.size, -1))
+        out = _law_yielded_array(self._table(), g, st, np.empty(g.shape, np.bool_))
+        return out.reshape(np.shape(shear_rate))
+
+
+def hbp_law(K: float, tau_y: float = 0.0, m: float = 0.0, n: float = 1.0, tau_max: float = 0.0,
+            bi_multi: float = 0.0, eta_cap: float = 0.0) -> PhaseLaw:
+    """The HBP :class:`PhaseLaw` of positional values (``eta_cap`` 0: the default cap)."""
+    return PhaseLaw("hbp", dict(visco=K, tau_yield=tau_y, HBP_m=m, HBP_n=n, tau_max=tau_max, Bi_multi=bi_multi,
+                                eta_cap=eta_cap))
+
+
+def phase_law(phase, eta_cap: float | None = None, where: str | None = None) -> PhaseLaw:
+    """The law of a :class:`nnsph.case.Phase`: its ``<law>`` extension (``phase.law``: kind + values) or the HBP
+    law of its DualSPHysics tags (kinematic/specific, as stored), with the default cap when ``eta_cap`` is None
+    or 0 (the ``ViscoCap`` rule)."""
+    where = where or f"phase mkfluid={phase.mkfluid}"
+    spec = getattr(phase, "law", None)
+    if spec:
+        values = {k: v for k, v in spec.items() if k != "kind"}
+        return PhaseLaw(spec["kind"], values, where)
+    return PhaseLaw("hbp", dict(visco=float(phase.visco), tau_yield=float(phase.tau_yield),
+                                HBP_m=float(phase.hbp_m), HBP_n=float(phase.hbp_n), tau_max=float(phase.tau_max),
+                                Bi_multi=float(phase.bi_multi), eta_cap=float(eta_cap or 0.0)), where)
+
+
+def law_table(laws: list[PhaseLaw]) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """The Numba law rows of the phases ``laws`` plus a Newtonian boundary column (ν = 0): (``LAW_ROWS`` ×
+    (nph + 1) table, the names of the per-particle state columns, (nph, nstate) initial state per phase).
+
+    State columns are shared by name: two phases whose laws declare the same scalar use the same column."""
+    names: list[str] = []
+    for lw in laws:
+        for s in lw.state:
+            if s not in names:
+                names.append(s)
+    cols, init = [], np.zeros((len(laws), len(names)))
+    for k, lw in enumerate(laws):
+        first = names.index(lw.state[0]) if lw.state else -1
+        assert not lw.state or [names.index(s) for s in lw.state] == list(range(first, first + len(lw.state)))
+        cols.append(lw.column(first))
+        for s, v in zip(lw.state, lw.initial_state()):
+            init[k, names.index(s)] = v
+    cols.append(hbp_law(0.0, eta_cap=math.inf).column())
+    return np.ascontiguousarray(np.array(cols).T), names, init

@@ -18,7 +18,9 @@ phase          uint8     (N,)     index into the phase table of ``meta['phases']
 Optional arrays (present when the writer has them): ``press`` [Pa], ``eta`` (apparent *kinematic* viscosity,
 m²/s), ``shear_rate`` (γ̇ = sqrt(2 D:D), 1/s), ``yielded`` (bool), ``vel_prev`` / ``rho_prev`` (Verlet restart
 state), ``visc_acc`` (m/s², the viscous acceleration of the last implicit viscous step: restart state of its first
-guess), ``reason`` (uint8, excluded particles only: see :data:`OUT_REASONS`).
+guess), ``reason`` (uint8, excluded particles only: see :data:`OUT_REASONS`), and one float64 array per
+per-particle state scalar of the rheology laws (their names and units: :func:`nnsph.rheology.state_fields`; written
+by the run and read back on resume; this module does not name them).
 
 ``meta`` is a JSON string with at least ``schema`` (== :data:`SCHEMA_VERSION`), ``time``, ``step``, ``dt``,
 ``case``, ``dp``, ``h``, ``dim``, ``units``, ``phases`` and ``program``. Writes are atomic (temporary file + rename).
@@ -36,6 +38,7 @@ import numpy as np
 from . import __version__
 from .errors import SnapshotError
 from .fileio import atomic_path
+from .rheology import state_fields
 from .units import UNITS
 
 SCHEMA_VERSION = 1
@@ -66,7 +69,9 @@ OPTIONAL = {
     "visc_acc": (np.float64, (3,)),
     "reason": (np.uint8, ()),
 }
-FIELDS = {**REQUIRED, **OPTIONAL}
+#: the per-particle rheological state of the registered law kinds (one float64 scalar each)
+STATE = {name: (np.float64, ()) for name in state_fields()}
+FIELDS = {**REQUIRED, **OPTIONAL, **STATE}
 META_REQUIRED = ("schema", "time", "step", "dt", "case", "dp", "h", "dim", "phases")
 
 

@@ -122,7 +122,11 @@ class Law:
         ``eta_cap`` (kinematic) None or 0: the default cap (the solver's ``ViscoCap`` = 0 rule). ``ideal``: the
         unregularised law with the same K, n and yield stress (τ_max for a bi-viscosity phase), no cap.
         """
-        K, ty, m, n, tmax, bm, cap = rheology.phase_law(phase, eta_cap)
+        lw = rheology.phase_law(phase, eta_cap, where="analytic law")
+        if lw.kind is not rheology.HBP:
+            raise NnsphError(f"analytic law: phase mkfluid={phase.mkfluid} has the law '{lw.kind.name}', which has "
+                             "no analytic reference here (only the HBP / bi-viscosity family)")
+        K, ty, m, n, tmax, bm, cap = lw.kind.slots(lw.values)
         s = 1.0 if rho is None else float(rho)
         if ideal:
             return cls(K=K * s, tau_y=(tmax if tmax > 0 else ty) * s, n=n)
@@ -156,13 +160,18 @@ class Law:
     def _args(self):
         return (self.K, self.tau_y, self.m, self.n, self.tau_max, self.bi_multi, self.eta_cap)
 
+    @cached_property
+    def law(self) -> "rheology.PhaseLaw":
+        """The same law as a :class:`nnsph.rheology.PhaseLaw` (evaluated by the solver's dispatch)."""
+        return rheology.hbp_law(*self._args)
+
     def eta(self, shear_rate) -> np.ndarray:
-        """Apparent viscosity η(γ̇) = T(γ̇)/γ̇ (:func:`nnsph.rheology.eta_app`)."""
-        return rheology.eta_app_np(shear_rate, *self._args)
+        """Apparent viscosity η(γ̇) = T(γ̇)/γ̇ (the solver's dispatch :func:`nnsph.rheology.law_eta`)."""
+        return self.law.eta_np(shear_rate)
 
     def stress(self, shear_rate) -> np.ndarray:
         """T(γ̇), odd; for the ideal law T(0⁺) = τ_y (and T(0) = 0)."""
-        return rheology.stress_np(shear_rate, *self._args)
+        return self.law.stress_np(shear_rate)
 
     # -- raw (uncapped) law: closed forms --------------------------------------------------------------------
     def _eta_raw(self, g):

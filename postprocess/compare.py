@@ -442,12 +442,16 @@ def _law_params(ctx) -> dict:
     for key in ("visco", "tau_yield", "hbp_m", "hbp_n", "tau_max", "bi_multi"):
         if key in ov:
             par[key] = ov[key]
+    if p is not None and rheology.phase_law(ph).kind is not rheology.HBP:
+        raise NnsphError(f"compare {ctx.kind}: phase {p} has the law '{rheology.phase_law(ph).kind.name}', which "
+                         "has no analytic reference (only the HBP / bi-viscosity family)")
     cap = ov.get("eta_cap", case.param("ViscoCap") or 0.0)
-    par["eta_cap"] = cap if cap else rheology.default_eta_cap(par["visco"], par["tau_yield"], par["hbp_m"],
-                                                                par["hbp_n"], par["tau_max"], par["bi_multi"])
+    # the HBP kind completes (default cap) and checks the parameters, with the overrides applied
+    law = rheology.PhaseLaw("hbp", dict(visco=par["visco"], tau_yield=par["tau_yield"], HBP_m=par["hbp_m"],
+                                        HBP_n=par["hbp_n"], tau_max=par["tau_max"], Bi_multi=par["bi_multi"],
+                                        eta_cap=cap), where=f"compare {ctx.kind}")
+    par["eta_cap"] = law["eta_cap"]
     par["eta_cap_default"] = not cap
-    rheology.check_law(par["visco"], par["tau_yield"], par["hbp_m"], par["hbp_n"], par["tau_max"],
-                       par["bi_multi"], par["eta_cap"], where=f"compare {ctx.kind}")
     return par
 
 

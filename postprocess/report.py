@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nnsph import __version__
+from nnsph import __version__, rheology
 from nnsph.errors import NnsphError
 from nnsph.rundir import RunDir
 from nnsph.snapshot import OUT_REASONS, TYPE_FLUID, TYPE_NAMES, read_snapshot
@@ -133,9 +133,9 @@ def format_info(summary: RunSummary) -> str:
            f"cs0={c.cs0:g} m/s",
            f"particles      {case.np} ({case.count('fluid')} fluid, {case.np - case.count('fluid')} boundary)"]
     for i, ph in enumerate(case.phases):
-        out.append(f"phase {i}        mkfluid {ph.mkfluid}: rho {ph.rhop:g} kg/m^3, visco {ph.visco:g} m^2/s "
-                   f"(K = {dynamic_viscosity(ph.visco, ph.rhop):g} Pa s^n), n {ph.hbp_n:g}, tau_yield "
-                   f"{ph.tau_yield:g} m^2/s^2 ({stress(ph.tau_yield, ph.rhop):g} Pa), m {ph.hbp_m:g} s")
+        lw = rheology.phase_law(ph, case.param("ViscoCap"))
+        out.append(f"phase {i}        mkfluid {ph.mkfluid}: rho {ph.rhop:g} kg/m^3, law {lw.kind.name} "
+                   f"{lw.describe(ph.rhop)}")
     p0 = summary.parts[0]
     out.append(f"parts          {len(summary.parts)}: {p0.number}..{summary.parts[-1].number}, "
                f"t = {p0.time:g} .. {summary.parts[-1].time:g} s")
@@ -406,11 +406,12 @@ def _section_summary(s: RunSummary) -> str:
             prow.append([f"{i} (mkfluid {ph.mkfluid})", counts.get(i, 0), ph.rhop, ph.visco,
                          dynamic_viscosity(ph.visco, ph.rhop), ph.hbp_n, ph.tau_yield, stress(ph.tau_yield, ph.rhop),
                          ph.hbp_m, stress(ph.tau_max, ph.rhop) if ph.tau_max else None,
-                         ph.bi_multi or None, eta0, ph.csound, ph.b])
+                         ph.bi_multi or None, eta0, ph.csound, ph.b,
+                         rheology.phase_law(ph, case.param("ViscoCap")).describe(ph.rhop)])
         out.append("<h3>Phases (kinematic inputs and their dynamic equivalents)</h3>")
         out.append(_table(["phase", "particles", "ρ [kg/m³]", "visco [m²/s]", "K = ρ·visco [Pa·sⁿ]", "n",
                            "τ_y/ρ [m²/s²]", "τ_y [Pa]", "m [s]", "τ_max [Pa]", "Bi_multi",
-                           "η_app(γ̇→0) [m²/s]", "c [m/s]", "B [Pa]"], prow))
+                           "η_app(γ̇→0) [m²/s]", "c [m/s]", "B [Pa]", "law (kinematic, dynamic)"], prow))
         out.append('<p class="note">η_app = K γ̇<sup>n−1</sup> + (τ_y/γ̇)(1 − e<sup>−mγ̇</sup>) '
                    '(Papanastasiou 1987), γ̇ = sqrt(2 D:D); η_app(γ̇→0) = visco + m·τ_y/ρ for n = 1 is the '
                    'plug viscosity that sets the viscous time step.</p>')

@@ -49,17 +49,22 @@ class PhaseTable:
     b: np.ndarray
     mass: np.ndarray
     nu: np.ndarray
-    #: (nph + 1, 7) positional arguments of :func:`nnsph.rheology.eta_app` per phase (K, τ_y, m, n, τ_max,
-    #: Bi_multi, cap; kinematic/specific; the boundary row is Newtonian ν = 0); None: Newtonian ν only
+    #: the law of each fluid phase (:class:`nnsph.rheology.PhaseLaw`; RheologyTreatment 1: Newtonian ν)
+    laws: list = field(default_factory=list)
+    #: the Numba law table (:func:`nnsph.rheology.law_table`): ``LAW_ROWS`` × (nph + 1), last column the boundary
     law: np.ndarray | None = None
+    #: names of the per-particle state columns of the laws, and their initial values per phase (nph × nstate)
+    state_names: list = field(default_factory=list)
+    state_init: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.law is None:
+            self.law, self.state_names, self.state_init = rheology.law_table(self.laws)
 
     @property
     def non_newtonian(self) -> bool:
-        """True when some phase is not Newtonian (τ_y > 0, n ≠ 1 or bi-viscosity): η from the shear rate."""
-        if self.law is None:
-            return False
-        lw = self.law[:-1]
-        return bool(np.any((lw[:, 1] != 0) | (lw[:, 3] != 1) | (lw[:, 4] > 0)))
+        """True when some phase is not Newtonian (τ_y > 0, n ≠ 1, bi-viscosity or another kind): η from γ̇."""
+        return any(lw.non_newtonian for lw in self.laws)
 
     @property
     def nph(self) -> int:
@@ -306,12 +311,11 @@ def phase_table(case: Case, opts: Options, n_fluid_phases: int = 1) -> PhaseTabl
                             case.source, None, "nnphases")
         cap = float(case.param("ViscoCap") or 0.0)
         for ph in case.phases:
-            lw = rheology.phase_law(ph, cap)
             try:
-                rheology.check_law(*lw, where=f"phase mkfluid={ph.mkfluid}")
+                lw = rheology.phase_law(ph, cap)
             except NnsphError as e:
                 raise CaseError(str(e), case.source, None, "phase") from None
-            if lw[4] == 0 and lw[1] > 0 and lw[2] <= 0:
+            if lw.kind is rheology.HBP and lw["tau_max"] == 0 and lw["tau_yield"] > 0 and lw["HBP_m"] <= 0:
                 # the HBP law's yield term τ_y(1 - e^(-mγ̇))/γ̇ vanishes for m = 0: DualSPHysics' own examples use
                 # this to make a phase Newtonian (CaseWetDambreak2DNN); say so rather than refuse or stay silent
                 msg = (f"phase mkfluid={ph.mkfluid}: tau_yield={ph.tau_yield:g} has no effect with HBP_m=0 (the "
@@ -325,6 +329,7 @@ def phase_table(case: Case, opts: Options, n_fluid_phases: int = 1) -> PhaseTabl
     else:
         nu = opts.visco if opts.visco_treatment == VISC_MORRIS else 0.0
         rows = [(c.rhop0, c.cs0, c.gamma, c.b, c.massfluid, nu)] * nph
+        laws = [rheology.hbp_law(nu, eta_cap=math.inf)] * nph
     rows.append((c.rhop0, c.cs0, c.gamma, c.b, c.massbound, 0.0))
     arr = np.array(rows, dtype=np.float64)
     for k, (r0, cs, gam, b, m, nu) in enumerate(rows):
@@ -332,8 +337,4 @@ def phase_table(case: Case, opts: Options, n_fluid_phases: int = 1) -> PhaseTabl
             what = "boundary" if k == len(rows) - 1 else f"phase {k}"
             raise CaseError(f"{what}: invalid constants (rho0={r0}, cs={cs}, gamma={gam}, mass={m}, nu={nu})",
                             case.source, None, "constants")
-    law = None
-    if laws:
-        laws.append((0.0, 0.0, 0.0, 1.0, 0.0, 0.0, math.inf))
-        law = np.ascontiguousarray(np.array(laws, dtype=np.float64))
-    return PhaseTable(*(np.ascontiguousarray(arr[:, k]) for k in range(6)), law=law)
+    return PhaseTable(*(np.ascontiguousarray(arr[:, k]) for k in range(6)), laws=laws)

@@ -33,9 +33,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from nnsph import rheology
 from nnsph.kernels import kernel_f
 from nnsph.rheology import shear_rate_of
-from .interactions import I_VAVG, P_PNORM, P_VNORM, T_MASS, fda_shear_rate, law_eta, pair_visc
+from .interactions import I_VAVG, P_PNORM, P_VNORM, T_LAW, T_MASS, fda_shear_rate, law_eta, pair_visc
 
 
 @njit(cache=True)
@@ -52,7 +53,7 @@ ETA_GIVEN, ETA_FDA, ETA_SPH = 0, 1, 2
 
 @njit(cache=True, parallel=True)
 def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reach, kc, tab, vnorm, gnorm, avg, src,
-          nnb, nbb, col, wgt, wsum, bsum, bvel, etamax):
+          nnb, nbb, col, wgt, wsum, bsum, bvel, etamax, st):
     """One gather over the neighbours of every real fluid slot i: the pair table of eq. (1) and, with the SPH
     gradient, η itself.
 
@@ -64,8 +65,8 @@ def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reac
       G_ij = -m_i m_j F_ij / c_lat, completed by :func:`finish_weights`;
     - ``ETA_SPH``: the same, and the SPH velocity gradient (∇v)_ab = Σ_j (m_j/ρ_j)(v_j - v_i)_a (∇_iW_ij)_b
       (boundary neighbours at the wall velocity), divided by the lattice factor (``gnorm`` = 1/c), gives
-      γ̇_i = sqrt(2 D:D) and η_i (the law of its phase, as :func:`solver.interactions.rheology_pass`) into
-      ``gdot`` / ``eta``;
+      γ̇_i = sqrt(2 D:D) and η_i (the law of its phase through :func:`nnsph.rheology.law_eta`, with the
+      per-particle state row ``st[i]``, as :func:`solver.interactions.rheology_pass`) into ``gdot`` / ``eta``;
     - ``ETA_FDA``: each side's law at the pair shear rate :func:`solver.interactions.fda_shear_rate`, the full
       weights w_ij in ``wgt`` and the row sums ``wsum``, ``bsum``, ``bvel`` (Σ_b w v_b) at once.
 
@@ -182,7 +183,7 @@ def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reac
             else:
                 if MODE == ETA_SPH:
                     gd = gnorm * shear_rate_of(g00, g01, g02, g10, g11, g12, g20, g21, g22)   # γ̇ is linear in ∇v
-                    e = law_eta(tab, pi, gd)
+                    e = rheology.law_eta(tab, T_LAW, pi, gd, st, i)
                     gdot[i] = gd
                     eta[i] = e
                 e = np.float64(eta[i])
@@ -442,7 +443,7 @@ class ViscousSolver:
             sweep(self.kernel, self.mode, p.pos, p.vel, p.rho, p.eta, sim.gdot, p.ph, p.img, p.idp, self.m, sim.cbeg,
                   g.n, g.reach, sim.kc, sim.tabarr, float(sim.prm[P_VNORM]), float(sim.prm[P_PNORM]),
                   int(sim.iprm[I_VAVG]), self.src,
-                  self.nnb, self.nbb, self.col, self.wgt, self.wsum, self.bsum, self.bvel, self.etamax)
+                  self.nnb, self.nbb, self.col, self.wgt, self.wsum, self.bsum, self.bvel, self.etamax, p.rst)
             longest = int((self.nnb[: self.m] + self.nbb[: self.m]).max()) if self.m else 0
             if longest <= self.width:
                 break

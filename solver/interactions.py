@@ -61,7 +61,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from nnsph.rheology import eta_app, shear_rate_of
+from nnsph import rheology
+from nnsph.rheology import NO_STATE, shear_rate_of
 
 from nnsph.kernels import CUBIC, WENDLAND, f_numpy, kernel_f, tensile_factor
 from .neighbours import stencil_rows
@@ -135,7 +136,7 @@ def visc_morris(eta_i, eta_j, rho_i, rho_j, F, dvx, dvy, dvz, avg):
 
 #: rows of ``tab`` (per phase, last column = boundary) and entries of ``prm`` / ``iprm``
 T_MASS, T_CS, T_RHO0, T_B, T_GAMMA, T_NU, T_R0B, T_IGAM = range(8)   # T_R0B = ρ0/B, T_IGAM = 1/γ
-T_LAW = 8   # rows T_LAW..T_LAW+6: the law (K, τ_y, m, n, τ_max, Bi_multi, cap) of nnsph.rheology.eta_app
+T_LAW = 8   # rows T_LAW..T_LAW+LAW_ROWS-1: the law column of each phase (nnsph.rheology.law_eta: kind, state, row)
 # P_VNORM: 1/c of the viscous term; P_PNORM: 1/c of an SPH gradient — the pressure term and the velocity gradient of
 # rheology_pass / implicit.sweep (the lattice consistency of Σ V F x⊗x)
 P_ETA2, P_DDT, P_GX, P_GY, P_GZ, P_ALPHA, P_BFAC, P_VNORM, P_PNORM = range(9)
@@ -152,9 +153,9 @@ def fda_shear_rate(dvx, dvy, dvz, dx, dy, dz, r2):
 
 @njit(cache=True, inline="always")
 def law_eta(tab, k, gd):
-    """η of phase ``k`` at shear rate ``gd`` from the law rows of ``tab`` (:func:`nnsph.rheology.eta_app`)."""
-    return eta_app(gd, tab[T_LAW, k], tab[T_LAW + 1, k], tab[T_LAW + 2, k], tab[T_LAW + 3, k], tab[T_LAW + 4, k],
-                   tab[T_LAW + 5, k], tab[T_LAW + 6, k])
+    """η of phase ``k`` at shear rate ``gd`` from the law rows of ``tab`` (the dispatch
+    :func:`nnsph.rheology.law_eta`), for laws without per-particle state (the FDA pair evaluation)."""
+    return rheology.law_eta(tab, T_LAW, k, gd, NO_STATE, 0)
 
 
 @njit(inline="always")
@@ -579,8 +580,8 @@ def reduce_forces(bace, bar, bdd, bflag, bsh, m, ph, img, vel, nph, gravity, dim
 
 
 @njit(cache=True, parallel=True)
-def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, nph, pmass, law, gnorm, src,
-                  gamma_dot, eta, sten):
+def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, nph, pmass, tab, gnorm, src,
+                  gamma_dot, eta, sten, st):
     """Apparent viscosity of every particle from the SPH velocity gradient (DualSPHysics VelocityGradientType 2).
 
     For each real fluid particle: (∇v)_ab = gnorm Σ_j (m_j/ρ_j) (v_j - v_i)_a (∇_iW_ij)_b over the full stencil
@@ -588,8 +589,8 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
     :func:`nnsph.kernels.laplacian_lattice_factor` (on the lattice Σ_j V_j (x_j - x_i)⊗∇_iW_ij = cI, 0.9922 at
     h = √2·dp: normalised, the gradient is exact for a linear field on the initial lattice, as the pressure
     gradient; docs/rheology.md), γ̇_i = sqrt(2 D:D) (:func:`nnsph.rheology.shear_rate_of`) and
-    η_i = :func:`nnsph.rheology.eta_app` (γ̇_i; the law of its phase, row ``law[ph_i]`` = (K, τ_y, m, n, τ_max,
-    Bi_multi, cap)), kinematic [m²/s]. Periodic images copy γ̇ and η of their real particle (``src``: scratch of
+    η_i = :func:`nnsph.rheology.law_eta` (γ̇_i; the law column ``tab[T_LAW:, ph_i]`` of its phase and its
+    per-particle state row ``st[i]``), kinematic [m²/s]. Periodic images copy γ̇ and η of their real particle (``src``: scratch of
     length max idp + 1). Boundary particles get η = 0 (the viscous terms use η_j = η_i at walls). ``sten`` (m × 6:
     xx, yy, zz, xy, xz, yz) receives the specific viscous stress S_i = τ_i/ρ_i = 2 η_i D_i [m²/s²] (0 for boundary
     particles), a diagnostic: the force pass uses the pair stress, not S_i."""
@@ -662,7 +663,7 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
         gd = shear_rate_of(g00, g01, g02, g10, g11, g12, g20, g21, g22)
         k = ph[i]
         gamma_dot[i] = gd
-        e = eta_app(gd, law[k, 0], law[k, 1], law[k, 2], law[k, 3], law[k, 4], law[k, 5], law[k, 6])
+        e = rheology.law_eta(tab, T_LAW, k, gd, st, i)
         eta[i] = e
         sten[i, 0] = 2.0 * e * g00
         sten[i, 1] = 2.0 * e * g11

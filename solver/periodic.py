@@ -49,9 +49,12 @@ def wrap_positions(pos, img, m, isper, lo, length, inc):
 
 
 @njit(cache=True)
-def make_images(pos, vel, rho, ph, idp, img, inv, g0, cap, isper, lo, length, inc, reach):
+def make_images(pos, img, isrc, inv, g0, cap, isper, lo, length, inc, reach):
     """Append the periodic images of the real particles (scanned in idp order, so the result does not depend on
-    the storage order) starting at index ``g0``. Returns the end index, or -1 if ``cap`` is too small."""
+    the storage order) starting at index ``g0``: their positions, ``img = 1`` and ``isrc[g]`` = the slot of the
+    real particle an image stands for (also for images of images), from which
+    :meth:`solver.state.Particles.copy_images` copies every other field. Returns the end index, or -1 if ``cap``
+    is too small."""
     g = g0
     # pass 0 takes the reals (in idp order); later axes also take the images made so far (corners)
     for a in range(3):
@@ -82,10 +85,7 @@ def make_images(pos, vel, rho, ph, idp, img, inv, g0, cap, isper, lo, length, in
                     return -1
                 for b in range(3):
                     pos[g, b] = pos[i, b] + sign * inc[a, b]
-                    vel[g, b] = vel[i, b]
-                rho[g] = rho[i]
-                ph[g] = ph[i]
-                idp[g] = idp[i]
+                isrc[g] = i if i < g0 else isrc[i]
                 img[g] = 1
                 g += 1
     return g

@@ -157,7 +157,7 @@ class Simulation:
 
         extra = SYMPLECTIC_EXTRA if opts.step_algorithm == SYMPLECTIC else VERLET_EXTRA
         cap = n0 + self._image_room(arr["pos"])
-        self.p = Particles(cap, extra, shifting=opts.shifting > 0)
+        self.p = Particles(cap, extra, shifting=opts.shifting > 0, nstate=len(self.tab.state_names))
         p = self.p
         p.pos[:n0] = arr["pos"]
         p.vel[:n0] = arr["vel"]
@@ -166,6 +166,10 @@ class Simulation:
         p.ph[:n0] = np.where(fluid, phase, self.nph).astype(np.uint8)
         p.img[:n0] = 0
         p.m = n0
+        # per-particle rheological state: the snapshot's (resume) or the initial value of each phase's law
+        for c, name in enumerate(self.tab.state_names):
+            p.rst[:n0, c] = arr[name] if name in arr else np.where(fluid, self.tab.state_init[np.where(
+                fluid, phase, 0), c], 0.0)
         if opts.step_algorithm != SYMPLECTIC:
             p.velm1[:n0] = arr["vel_prev"] if "vel_prev" in arr else arr["vel"]
             p.rhom1[:n0] = arr["rho_prev"] if "rho_prev" in arr else arr["rho"]
@@ -193,10 +197,12 @@ class Simulation:
         self.rheo = tb.non_newtonian and laminar and not self.fda
         self.force_pass = interactions.select_force_pass(
             o.kernel, interactions.select_viscous_operator(o.visco_treatment, self.fda))
-        self.law = law = tb.law if tb.law is not None else np.array(
-            [(nu, 0.0, 0.0, 1.0, 0.0, 0.0, math.inf) for nu in tb.nu], dtype=np.float64)
+        if tb.state_names and (self.fda or not self.rheo):
+            raise CaseError(f"the per-particle state {', '.join(tb.state_names)} of the phase laws needs the SPH "
+                            "velocity gradient (VelocityGradientType=2) and a laminar viscous operator "
+                            "(ViscoTreatment=2 or 3)", case.source, None, "parameters")
         self.tabarr = np.ascontiguousarray(np.vstack([np.stack([tb.mass, tb.cs, tb.rho0, tb.b, tb.gamma, tb.nu,
-                                                                tb.rho0 / tb.b, 1.0 / tb.gamma]), law.T]))
+                                                                tb.rho0 / tb.b, 1.0 / tb.gamma]), tb.law]))
         prm = np.zeros(9)
         prm[interactions.P_ETA2] = self.eta2
         prm[interactions.P_DDT] = 2.0 * self.h * o.ddt_value
@@ -301,11 +307,13 @@ class Simulation:
         g_end = m_old
         if d.periodic.any():
             while True:
-                g_end = periodic.make_images(p.pos, p.vel, p.rho, p.ph, p.idp, p.img, self.inv, m_old, p.cap,
-                                             d.periodic, d.lo, d.length, d.inc, 2.0 * self.h)
+                # p.perm (the sort's scratch, free until counting_sort) holds each image's real slot
+                g_end = periodic.make_images(p.pos, p.img, p.perm, self.inv, m_old, p.cap, d.periodic, d.lo,
+                                             d.length, d.inc, 2.0 * self.h)
                 if g_end >= 0:
                     break
                 self._grow(int(p.cap * 1.5) + 64)
+            p.copy_images(m_old, g_end, p.perm)
         neighbours.compute_cells(p.pos, 0, g_end, g.origin, self.isize, g.n, p.cell)
         m, self.maxcell = neighbours.counting_sort(self.inv, p.cell, m_old, g_end, g.ncells, self.cbeg, self.cptr,
                                                    p.perm, self.nthreads, self.tcell)
@@ -351,8 +359,9 @@ class Simulation:
         """:func:`solver.interactions.rheology_pass` at the current (sorted) state: γ̇ into ``gdot``, η into eta."""
         p = self.p
         interactions.rheology_pass(self.opts.kernel, p.pos, p.vel, p.rho, p.ph, p.img, p.idp, p.m, self.cbeg,
-                                   self.grid.n, self.grid.reach, self.kc, self.nph, self.tab.mass, self.law,
-                                   float(self.prm[interactions.P_PNORM]), self.src, self.gdot, p.eta, self._sten_out())
+                                   self.grid.n, self.grid.reach, self.kc, self.nph, self.tab.mass, self.tabarr,
+                                   float(self.prm[interactions.P_PNORM]), self.src, self.gdot, p.eta, self._sten_out(),
+                                   p.rst)
 
     def _sten_out(self) -> np.ndarray:
         """The stress array for the rheology pass (a scratch one when the operator does not use it)."""
@@ -379,14 +388,9 @@ class Simulation:
         """Log lines: the law of each non-Newtonian phase with its (explicit) viscosity cap."""
         out = ["rheology: velocity gradient " + ("FDA per pair (Shao & Lo 2003), law per pair" if self.fda else
                                                  "SPH per particle (pre-pass)") + ", shear rate sqrt(2 D:D)"]
-        for k in range(self.nph):
-            K, ty, mm, nn, tmax, bm, cap = self.law[k]
-            if ty == 0 and nn == 1 and tmax == 0:
-                continue
-            kind = f"bi-viscosity tau_max={tmax:g} m^2/s^2, Bi_multi={bm:g}" if tmax > 0 else \
-                f"HBP tau_yield={ty:g} m^2/s^2, m={mm:g} s"
-            out.append(f"phase {k}: non-Newtonian, K={K:g}, n={nn:g}, {kind}; viscosity cap "
-                       f"{'none' if math.isinf(cap) else f'{cap:g} m^2/s'} (ViscoCap; default K + m*tau_y for n <= 1)")
+        for k, lw in enumerate(self.tab.laws):
+            if lw.non_newtonian:
+                out.append(f"phase {k}: non-Newtonian ({lw.kind.name}), {lw.describe(float(self.tab.rho0[k]))}")
         return out
 
     def _dt_from(self, maxima) -> tuple[float, int]:
@@ -446,6 +450,10 @@ class Simulation:
             p.swap("rho", "rhom1")
             if nbad:
                 self._diagnose(prev_pos=None)
+        if self.tab.state_names:
+            # the laws' own update of the per-particle state over the step, from γ̇ of its last rheology pass
+            rheology.law_update_state(self.tabarr, interactions.T_LAW, p.ph, p.img, p.m, self.nph, self.gdot, p.rst,
+                                      dt)
         if self.motion is not None:
             self._move_boundaries(dt)
         self._wrap()
@@ -488,7 +496,7 @@ class Simulation:
                            f"(density {p.rho[b]:.6g}); DBC boundaries must stay in the domain")
         self.excluded.append({"idp": p.idp[k].copy(), "pos": p.pos[k].copy(), "vel": p.vel[k].astype(np.float64),
                               "rho": p.rho[k].copy(), "ph": p.ph[k].copy(), "reason": p.out[k].copy(),
-                              "time": np.full(k.size, self.t)})
+                              "time": np.full(k.size, self.t), **self._state_arrays(k)})
 
     def _diagnose(self, prev_pos) -> None:
         """Name the first particle (lowest idp) with a non-finite value and stop the run."""
@@ -537,19 +545,25 @@ class Simulation:
             gd = self.gdot[k]
             out["shear_rate"] = gd
             out["eta"] = np.where(fluid, p.eta[k].astype(np.float64), 0.0)
-            for q in range(self.nph):
+            st = p.rst[k] if self.tab.state_names else None
+            for q, lw in enumerate(self.tab.laws):
                 sel = ph == q
-                out["yielded"][sel] = rheology.yielded_np(gd[sel], *self.law[q])
+                out["yielded"][sel] = lw.yielded_np(gd[sel], None if st is None else st[sel])
         elif with_shear:
             # Newtonian phases: the same SPH-gradient pass (its η is the phase's ν; the next evaluation resets η)
             self._gradient_pass()
             out["shear_rate"] = self.gdot[k].copy()
+        out.update(self._state_arrays(k))
         if self.implicit:
             out["visc_acc"] = self.visc_solver.acc[idp]
         if self.opts.step_algorithm != SYMPLECTIC:
             out["vel_prev"] = p.velm1[k].astype(np.float64)
             out["rho_prev"] = p.rhom1[k].copy()
         return out
+
+    def _state_arrays(self, k: np.ndarray) -> dict[str, np.ndarray]:
+        """The per-particle rheological state of slots ``k``, by snapshot name (float64 copies)."""
+        return {name: self.p.rst[k, c].copy() for c, name in enumerate(self.tab.state_names)}
 
     def take_excluded(self) -> dict[str, np.ndarray] | None:
         """Excluded particles since the last call, in the snapshot format (+ ``reason``), or None."""

@@ -7,6 +7,11 @@ from exactly the same numbers.
 
 The arrays are allocated once for a capacity ``cap`` (reals + images); reordering gathers each field into a spare
 array of the same kind and swaps the two, so a step allocates nothing.
+
+Fields are registered, not listed: the reordered set is :data:`CORE` + the integrator's extras + the rheological
+state ``rst`` (one float64 column per per-particle scalar of the phase laws, :func:`nnsph.rheology.law_table`;
+absent when no law has state). Sorting, growing and the periodic images (:meth:`Particles.copy_images`: every
+reordered field but positions, image flags and the integrator's extras) iterate that set.
 """
 
 from __future__ import annotations
@@ -32,9 +37,15 @@ def _alloc(dtype, width, cap):
 class Particles:
     """The particle arrays (attributes named as in :data:`CORE`, the integrator's extras and :data:`DERIVED`)."""
 
-    def __init__(self, cap: int, extra: dict, shifting: bool):
+    def __init__(self, cap: int, extra: dict, shifting: bool, nstate: int = 0):
         self.cap = cap
-        self.reordered = {**CORE, **extra}
+        #: per-particle rheological state: ``nstate`` float64 columns (a (1, 1) placeholder when there is none)
+        state = {"rst": (np.float64, nstate)} if nstate else {}
+        self.reordered = {**CORE, **extra, **state}
+        #: the fields a periodic image takes from its real particle (:meth:`copy_images`)
+        self.inherited = tuple(n for n in {**CORE, **state} if n not in ("pos", "img"))
+        if not nstate:
+            self.rst = np.zeros((1, 1))
         self.derived = dict(DERIVED)
         self.derived["shs"] = (np.float32, 4)       # shifting sums (∇C, w); 1 entry when shifting is off
         self._shs_cap = cap if shifting else 1
@@ -78,6 +89,16 @@ class Particles:
             setattr(self, name, dst)
             self._spares[key] = src
         self.m = m
+
+    def copy_images(self, g0: int, g1: int, isrc: np.ndarray) -> None:
+        """Images ``g0 <= g < g1`` take every inherited field of their real particle ``isrc[g]`` (positions and
+        image flags are set by :func:`solver.periodic.make_images`)."""
+        if g1 <= g0:
+            return
+        src = isrc[g0:g1]
+        for name in self.inherited:
+            a = getattr(self, name)
+            a[g0:g1] = a[src]
 
     def swap(self, a: str, b: str) -> None:
         """Exchange two same-kind fields (integrators keep the previous state this way, without copies)."""

@@ -314,7 +314,7 @@ def test_design_time_step(tmp_path, name):
     _, case, _ = _generate(tmp_path, name)
     ph = case.phases
     # the law's largest viscosity: at rest for these laws (cap, K + m tau_y, or m tau_y for n > 1), or Newtonian
-    law = [rheology.phase_law(p, case.param("ViscoCap")) for p in ph]
+    law = [rheology.phase_law(p, case.param("ViscoCap")).row for p in ph]
     at_rest = max(rheology.eta_app_np(np.array([1e-12]), *lw)[0] for lw in law)
     newt = max(p.visco for p in ph)
     assert max(at_rest, newt) == pytest.approx(nu_law, rel=1e-3)

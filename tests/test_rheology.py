@@ -148,10 +148,10 @@ def test_default_cap_rules():
     assert R.default_eta_cap(0.1, 0.04, 10.0, 1.5) == INF       # thickening: bounded at rest, not capped
     assert R.default_eta_cap(0.1, 0.0, 0.0, 1.0, tau_max=0.1, bi_multi=10) == INF
     assert R.default_eta_cap(0.1, 0.0, INF, 0.5) == INF and R.default_eta_cap(0.1, 0.04, INF, 1.0) == INF
-    K, ty, m, n = R.phase_law(Phase(mkfluid=0, rhop=1000, visco=0.1, tau_yield=0.04, hbp_m=10, hbp_n=0.5))[:4]
+    K, ty, m, n = R.phase_law(Phase(mkfluid=0, rhop=1000, visco=0.1, tau_yield=0.04, hbp_m=10, hbp_n=0.5)).row[:4]
     assert (K, ty, m, n) == (0.1, 0.04, 10.0, 0.5)
-    assert R.phase_law(Phase(mkfluid=0, rhop=1000, visco=0.1, hbp_n=0.5))[6] == 0.1
-    assert R.phase_law(Phase(mkfluid=0, rhop=1000, visco=0.1, hbp_n=0.5), eta_cap=3.0)[6] == 3.0
+    assert R.phase_law(Phase(mkfluid=0, rhop=1000, visco=0.1, hbp_n=0.5)).row[6] == 0.1
+    assert R.phase_law(Phase(mkfluid=0, rhop=1000, visco=0.1, hbp_n=0.5), eta_cap=3.0).row[6] == 3.0
 
 
 def test_cap_removes_divergence_at_rest_for_thinning():
@@ -252,3 +252,51 @@ def test_check_law_rejects_bad_parameters():
             R.check_law(*args, where="phase mkfluid=1")
     with pytest.raises(NnsphError, match="cap"):
         R.check_law(0.1, 0, 1, 1, eta_cap=0.0)
+
+
+# -- the law registry: a kind plus a parameter row, one dispatch ----------------------------------------------
+
+@pytest.mark.parametrize("law", LAWS)
+def test_dispatch_is_the_hbp_function_bit_for_bit(law):
+    """PhaseLaw (kind 'hbp' + row) evaluated through the one dispatch law_eta equals eta_app / stress / yielded
+    exactly: the registry changes no HBP number."""
+    pl = R.hbp_law(*law)
+    assert pl.row == tuple(float(x) for x in law)
+    g = np.concatenate([[0.0], np.random.default_rng(1).lognormal(0, 4, 300), -GD[:5]])
+    assert np.array_equal(pl.eta_np(g), R.eta_app_np(g, *law))
+    assert np.array_equal(pl.yielded_np(g), R.yielded_np(g, *law))
+    t_ref = R.stress_np(g, *law)
+    t = pl.stress_np(g)
+    assert np.array_equal(t, t_ref, equal_nan=True)
+
+
+def test_law_table_layout_and_boundary_column():
+    laws = [R.hbp_law(0.1, 0.04, 10.0, 0.5), R.hbp_law(1e-3, tau_max=1e-4, bi_multi=1000.0)]
+    tab, names, init = R.law_table(laws)
+    assert tab.shape == (R.LAW_ROWS, 3) and names == [] and init.shape == (2, 0)
+    assert np.all(tab[R.L_KIND] == R.KIND_HBP) and np.all(tab[R.L_STATE] == -1)
+    for k, lw in enumerate(laws):
+        assert tuple(tab[R.L_PAR:R.L_PAR + 7, k]) == lw.row
+    assert tuple(tab[R.L_PAR:R.L_PAR + 7, 2]) == (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, INF)   # boundary: ν = 0
+
+
+def test_phase_law_reads_the_dualsphysics_tags_with_the_cap_rule():
+    ph = Phase(mkfluid=3, rhop=1000, visco=0.1, tau_yield=0.04, hbp_m=10, hbp_n=0.5)
+    lw = R.phase_law(ph)
+    assert lw.kind is R.HBP and lw.row == (0.1, 0.04, 10.0, 0.5, 0.0, 0.0, 0.5) and lw.non_newtonian
+    assert R.phase_law(ph, eta_cap=2.0)["eta_cap"] == 2.0
+    assert not R.phase_law(Phase(mkfluid=0, rhop=1000, visco=0.1)).non_newtonian
+    line = lw.describe(1000.0)
+    assert "K=0.1 (100 Pa s^n)" in line and "(40 Pa)" in line and "0.5 m^2/s (500 Pa s)" in line
+
+
+def test_registry_errors_are_one_line_and_named():
+    with pytest.raises(NnsphError, match="phase mkfluid=2: unknown law kind 'hpb'.*did you mean 'hbp'"):
+        R.PhaseLaw("hpb", {}, "phase mkfluid=2")
+    with pytest.raises(NnsphError, match="has no parameter 'tau_yeild'.*did you mean 'tau_yield'"):
+        R.PhaseLaw("hbp", {"visco": 0.1, "tau_yeild": 1.0}, "x")
+    with pytest.raises(NnsphError, match="needs visco="):
+        R.PhaseLaw("hbp", {}, "x")
+    with pytest.raises(NnsphError, match="HBP_n must be > 0"):
+        R.PhaseLaw("hbp", {"visco": 0.1, "HBP_n": 0.0}, "x")
+    assert set(R.state_fields()) <= set(__import__("nnsph.snapshot", fromlist=["FIELDS"]).FIELDS)

@@ -62,7 +62,7 @@ def test_prepass_shear_rate_and_law(law):
     gd = sim.gdot[:m]
     assert inner.sum() > 100
     assert np.allclose(gd[inner], A, rtol=1e-5), (gd[inner].min(), gd[inner].max())
-    K, ty, mm, nn, tmax, bm, cap = rheology.phase_law(ph)
+    K, ty, mm, nn, tmax, bm, cap = rheology.phase_law(ph).row
     ref = rheology.eta_app_np(gd[real], K, ty, mm, nn, tmax, bm, cap).astype(np.float32)
     assert np.array_equal(p.eta[:m][real], ref)
     # images: same η as the real particle of the same idp
@@ -155,10 +155,10 @@ def test_two_phase_mass_conserved_per_phase():
         sel = fl & (a["phase"] == k)
         assert sel.sum() == sel0.sum() and sim.tab.mass[k] * sel.sum() == sim.tab.mass[k] * sel0.sum()
     up = fl & (a["phase"] == 1)
-    K, ty, mm, nn, tmax, bm, cap = sim.tab.law[1]
+    K, ty, mm, nn, tmax, bm, cap = sim.tab.laws[1].row
     assert np.all(a["eta"][up] >= K * (1 - 1e-6)) and np.all(a["eta"][up] <= cap * (1 + 1e-6))
     assert np.all(a["eta"][fl & (a["phase"] == 0)] == np.float32(0.1))
-    assert np.array_equal(a["yielded"][up], rheology.yielded_np(a["shear_rate"][up], *sim.tab.law[1]))
+    assert np.array_equal(a["yielded"][up], rheology.yielded_np(a["shear_rate"][up], *sim.tab.laws[1].row))
     assert np.all(a["yielded"][fl & (a["phase"] == 0)])
 
 
@@ -172,9 +172,9 @@ def test_bad_law_is_a_case_error():
     case.phases[1] = _phase(1, tau_yield=1.0, hbp_m=0.0)
     sim = _sim(case, snap)
     assert any("tau_yield=1 has no effect with HBP_m=0" in w for w in sim.opts.warnings)
-    K = sim.tab.law[1][0]
+    K = sim.tab.laws[1].row[0]
     for gd in (0.0, 1e-3, 1.0, 1e3):
-        assert rheology.eta_app(gd, *sim.tab.law[1]) == pytest.approx(K, rel=1e-12)
+        assert rheology.eta_app(gd, *sim.tab.laws[1].row) == pytest.approx(K, rel=1e-12)
 
 
 @pytest.mark.slow
@@ -226,7 +226,7 @@ def test_fda_two_phase_runs_and_dt_follows_pair_eta(vt):
     assert sim.fda and not sim.rheo
     for _ in range(60):
         sim.advance()
-    K, ty, mm, nn, tmax, bm, cap = sim.tab.law[1]
+    K, ty, mm, nn, tmax, bm, cap = sim.tab.laws[1].row
     assert K < sim.eta_max <= cap * (1 + 1e-9)
     assert math.isclose(sim.ts.dt_visc, sim.h ** 2 / (sim.eta_max * sim.relax))
     a = sim.snapshot_arrays()
