@@ -289,8 +289,20 @@ LAW_PARAMS = 8
 LAW_ROWS = L_PAR + LAW_PARAMS
 #: kind codes (the branch of :func:`law_eta`)
 KIND_HBP = 0
+KIND_CROSS = 1
 #: a (1, 1) state array for callers whose laws carry no state (a frozen constant inside the kernels)
 NO_STATE = np.zeros((1, 1))
+
+
+@numba.njit(cache=True)
+def cross_eta(shear_rate: float, eta0: float, eta_inf: float, lam: float, m: float) -> float:
+    """Cross (1965, J. Colloid Sci. 20:417) apparent viscosity η = η∞ + (η0 − η∞)/(1 + (λγ̇)^m) [same units as η0].
+
+    ``eta0`` / ``eta_inf`` the zero- and infinite-shear viscosities (kinematic, m²/s), ``lam`` the time constant λ
+    [s], ``m`` > 0 the rate exponent; the sign of γ̇ is ignored. η(0) = η0, η(∞) = η∞ (m = 1: the Cross law with
+    a closed-form inverse, :class:`CrossKind`)."""
+    x = lam * abs(shear_rate)
+    return eta_inf + (eta0 - eta_inf) / (1.0 + x ** m)
 
 
 @numba.njit(cache=True, inline="always")
@@ -306,6 +318,8 @@ def law_eta(tab, base, k, gd, st, i):
     if kind == KIND_HBP:
         return eta_app(gd, tab[b, k], tab[b + 1, k], tab[b + 2, k], tab[b + 3, k], tab[b + 4, k], tab[b + 5, k],
                        tab[b + 6, k])
+    if kind == KIND_CROSS:
+        return cross_eta(gd, tab[b, k], tab[b + 1, k], tab[b + 2, k], tab[b + 3, k])
     return math.nan
 
 
@@ -478,6 +492,48 @@ def register(kind: LawKind) -> LawKind:
 
 
 HBP = register(HBPKind())
+
+
+class CrossKind(LawKind):
+    """Cross (1965) shear thinning, :func:`cross_eta`: ``<law kind="cross" eta0=".." eta_inf=".." lambda=".."
+    m=".."/>`` (kinematic viscosities). The stress τ = ηγ̇ is strictly increasing (a well-posed steady flow) iff
+    η∞ ≥ (η0 − η∞)(m − 1)²/(4m): always for m ≤ 1, checked for m > 1.
+
+    For m = 1 the steady shear rate at stress τ solves η∞λγ̇² + (η0 − τλ)γ̇ − τ = 0 (:meth:`shear_rate_m1`)."""
+
+    name = "cross"
+    code = KIND_CROSS
+    params = (Param("eta0", "m^2/s", "Pa s", None, "zero-shear viscosity"),
+              Param("eta_inf", "m^2/s", "Pa s", 0.0, "infinite-shear viscosity"),
+              Param("lambda", "s", None, None, "time constant"),
+              Param("m", "-", None, 1.0, "rate exponent"))
+
+    def check(self, v, where):
+        e0, ei, lam, m = self.slots(v)
+        if not (e0 > 0 and ei >= 0 and lam >= 0 and m > 0 and math.isfinite(e0 + ei + lam + m)):
+            raise NnsphError(f"{where}: law 'cross' needs eta0 > 0, eta_inf >= 0, lambda >= 0, m > 0 (got eta0={e0}, "
+                             f"eta_inf={ei}, lambda={lam}, m={m})")
+        if ei > e0:
+            raise NnsphError(f"{where}: law 'cross': eta_inf={ei} > eta0={e0} (the Cross law is shear thinning)")
+        if m > 1 and ei < (e0 - ei) * (m - 1) ** 2 / (4 * m):
+            raise NnsphError(f"{where}: law 'cross' with m={m} > 1 needs eta_inf >= (eta0 - eta_inf)(m-1)^2/(4m) = "
+                             f"{(e0 - ei) * (m - 1) ** 2 / (4 * m):g} for a stress increasing with the shear rate")
+
+    def nu_ref(self, v):
+        return v["eta0"]
+
+    @staticmethod
+    def shear_rate_m1(tau, eta0, eta_inf, lam):
+        """γ̇(τ) of the m = 1 law: [(τλ − η0) + sqrt((η0 − τλ)² + 4η∞λτ)]/(2η∞λ), τ ≥ 0 (η∞λ > 0)."""
+        tau = np.asarray(tau, dtype=float)
+        a = tau * lam - eta0
+        d = np.sqrt(a * a + 4.0 * eta_inf * lam * tau)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # the conjugate form 2τ/(d − a) where a < 0 (no cancellation at low stress)
+            return np.where(a >= 0, (a + d) / (2.0 * eta_inf * lam), 2.0 * tau / (d - a))
+
+
+CROSS = register(CrossKind())
 
 
 def law_attributes() -> tuple[str, ...]:
