@@ -25,6 +25,7 @@ from typing import Callable
 
 from lxml import etree
 
+from nnsph import rheology
 from nnsph.errors import CaseError, closest
 
 #: attributes every element may carry: DualSPHysics' labels and comments (``comment``, ``units_comment``,
@@ -255,7 +256,11 @@ CASEDEF = _s("requiredversion", ch={
 PHASE_VALUE_TAGS = ("rhop", "csound", "gamma", "visco", "tau_yield", "tau_max", "Bi_multi", "HBP_m", "HBP_n",
                     "phasetype", "cohesion", "phi")
 PHASE_ALIASES = {"rho": "rhop", "rho_p": "rhop"}
-NNPHASES = _s(ch={"phase": _s(req=("mkfluid",), ch={t: VALUE for t in PHASE_VALUE_TAGS + tuple(PHASE_ALIASES)})},
+#: the nnsph extension <law kind="..." .../> (nnsph.rheology.KINDS: the attributes of every registered kind; each
+#: kind's own parameters are checked where the law is parsed, gencase.casedef.read_phases)
+LAW = _s(*rheology.law_attributes()[1:], req=("kind",))
+NNPHASES = _s(ch={"phase": _s(req=("mkfluid",), ch={**{t: VALUE for t in PHASE_VALUE_TAGS + tuple(PHASE_ALIASES)},
+                                                    "law": LAW})},
               single=())
 #: the <special> sections of DualSPHysics physics modules: read and carried into the resolved case as given;
 #: nnsolve refuses, at start-up, those it cannot simulate (solver/modules.py)

@@ -18,7 +18,8 @@ The status says who reads it:
 - ``nnsph``: an nnsph addition, used.
 
 Keys outside this table are an error ("did you mean ...").
-Sources: DualSPHysics ``_FmtXML__Parameters.xml`` and ``JSph::LoadConfigParameters``.
+Sources: DualSPHysics ``_FmtXML__Parameters.xml`` and ``JSph::LoadConfigParameters`` (docs/references.md §D1.8).
+Additional nnsph-only keys are marked ``nnsph``.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nnsph import __version__
+from nnsph import __version__, rheology
 from nnsph.errors import NnsphError
 from nnsph.rundir import RunDir
 from nnsph.snapshot import OUT_REASONS, TYPE_FLUID, TYPE_NAMES, read_snapshot
@@ -133,9 +133,9 @@ def format_info(summary: RunSummary) -> str:
            f"cs0={c.cs0:g} m/s",
            f"particles      {case.np} ({case.count('fluid')} fluid, {case.np - case.count('fluid')} boundary)"]
     for i, ph in enumerate(case.phases):
-        out.append(f"phase {i}        mkfluid {ph.mkfluid}: rho {ph.rhop:g} kg/m^3, visco {ph.visco:g} m^2/s "
-                   f"(K = {dynamic_viscosity(ph.visco, ph.rhop):g} Pa s^n), n {ph.hbp_n:g}, tau_yield "
-                   f"{ph.tau_yield:g} m^2/s^2 ({stress(ph.tau_yield, ph.rhop):g} Pa), m {ph.hbp_m:g} s")
+        lw = rheology.phase_law(ph, case.param("ViscoCap"))
+        out.append(f"phase {i}        mkfluid {ph.mkfluid}: rho {ph.rhop:g} kg/m^3, law {lw.kind.name} "
+                   f"{lw.describe(ph.rhop)}")
     p0 = summary.parts[0]
     out.append(f"parts          {len(summary.parts)}: {p0.number}..{summary.parts[-1].number}, "
                f"t = {p0.time:g} .. {summary.parts[-1].time:g} s")
@@ -406,11 +406,12 @@ def _section_summary(s: RunSummary) -> str:
             prow.append([f"{i} (mkfluid {ph.mkfluid})", counts.get(i, 0), ph.rhop, ph.visco,
                          dynamic_viscosity(ph.visco, ph.rhop), ph.hbp_n, ph.tau_yield, stress(ph.tau_yield, ph.rhop),
                          ph.hbp_m, stress(ph.tau_max, ph.rhop) if ph.tau_max else None,
-                         ph.bi_multi or None, eta0, ph.csound, ph.b])
+                         ph.bi_multi or None, eta0, ph.csound, ph.b,
+                         rheology.phase_law(ph, case.param("ViscoCap")).describe(ph.rhop)])
         out.append("<h3>Phases (kinematic inputs and their dynamic equivalents)</h3>")
         out.append(_table(["phase", "particles", "ρ [kg/m³]", "visco [m²/s]", "K = ρ·visco [Pa·sⁿ]", "n",
                            "τ_y/ρ [m²/s²]", "τ_y [Pa]", "m [s]", "τ_max [Pa]", "Bi_multi",
-                           "η_app(γ̇→0) [m²/s]", "c [m/s]", "B [Pa]"], prow))
+                           "η_app(γ̇→0) [m²/s]", "c [m/s]", "B [Pa]", "law (kinematic, dynamic)"], prow))
         out.append('<p class="note">η_app = K γ̇<sup>n−1</sup> + (τ_y/γ̇)(1 − e<sup>−mγ̇</sup>) '
                    '(Papanastasiou 1987), γ̇ = sqrt(2 D:D); η_app(γ̇→0) = visco + m·τ_y/ρ for n = 1 is the '
                    'plug viscosity that sets the viscous time step.</p>')
@@ -557,11 +558,11 @@ def fig_compare_eta(eta: dict | None, kind: str) -> str | None:
 def fig_compare_history(hist: dict | None, ref: dict | None, kind: str) -> str | None:
     """The start-up centre-line velocity u_c(t) per part against the reference history, and its relative error
     (``history_<kind>.csv``: ``t, uc_sph, uc_ref, rel_error, count``; ``history_ref_<kind>.csv``: ``t, uc_ref``,
-    written by ``nnpost compare`` for a case with a start-up reference, :func:`postprocess.compare.startup_metrics`).
+    written by ``nnpost compare`` for a case with a start-up reference, :func:`postprocess.benchmarks.lapillonne.startup_metrics`).
     The shaded band is the window of the max-error metric, t ∈ [0.01, 1] s."""
     if not hist or "uc_sph" not in hist or not len(hist["uc_sph"]):
         return None
-    from .compare import STARTUP_WINDOW
+    from .benchmarks.lapillonne import STARTUP_WINDOW
 
     fig = _figure(9.0, 3.6)
     ax, ax2 = fig.subplots(1, 2)
@@ -664,7 +665,7 @@ def render_errors(errors: dict) -> str:
     if header:
         out.append(_kv(header))
     if checks:
-        out.append("<h3>Checks against the acceptance thresholds (validation.md §3, “good”)</h3>")
+        out.append("<h3>Checks against the acceptance thresholds (docs/references.md §3, “good”)</h3>")
         out.append(_table(["metric", "value", "unit", "threshold", "status"],
                           [[c.get("metric"), c.get("value"), c.get("unit") or "", c.get("threshold"),
                             _status(c.get("pass"))] for c in checks]))
