@@ -1,4 +1,4 @@
-"""The GenCase language beyond the drawing basics (issue 15): reader gaps, XML variables and lists, and one test per
+"""The GenCase language beyond the drawing basics: reader gaps, XML variables and lists, and one test per
 new command stating the expected particle count and its derivation from the lattice rules of
 docs/gencase-geometry.md (nodes pointmin + (i,j,k)·dp, the node at pointmax excluded, shapes closed, face nodes =
 nodes with a lattice neighbour outside).
