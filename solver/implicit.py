@@ -35,7 +35,8 @@ from numba import njit, prange
 
 from nnsph.kernels import kernel_f
 from nnsph.rheology import shear_rate_of
-from .interactions import I_VAVG, P_PNORM, P_VNORM, T_MASS, fda_shear_rate, law_eta, pair_visc
+from .boundary import boundary_mask, is_boundary
+from .interactions import T_MASS, fda_shear_rate, law_eta, pair_visc
 
 
 @njit(cache=True)
@@ -89,7 +90,7 @@ def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reac
             nnb[i] = 0
             nbb[i] = 0
             pi = ph[i]
-            if img[i] != 0 or pi == nph:
+            if img[i] != 0 or is_boundary(pi, nph):
                 continue
             mi = pmass[pi]
             xi = pos[i, 0]
@@ -126,7 +127,7 @@ def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reac
                         if r2 >= r2max or r2 < 1e-18:
                             continue
                         pj = ph[j]
-                        bj = pj == nph
+                        bj = is_boundary(pj, nph)
                         F = kernel_f(KERNEL, math.sqrt(r2), kc)
                         dvx = np.float64(vel[j, 0]) - vxi
                         dvy = np.float64(vel[j, 1]) - vyi
@@ -150,7 +151,9 @@ def sweep(KERNEL, MODE, pos, vel, rho, eta, gdot, ph, img, idp, m, cbeg, n, reac
                                 emax = ei
                             rhoj = np.float64(rho[j])
                             if bj:
-                                ej = ei * rhoi / rhoj       # the wall has the fluid's dynamic viscosity
+                                # the wall has the fluid's dynamic viscosity (solver.boundary.wall_eta, written with
+                                # the division to keep this step's rounding)
+                                ej = ei * rhoi / rhoj
                             else:
                                 ej = ei if pj == pi else law_eta(tab, pj, gij)
                             w = w * pair_visc(ei, ej, rhoi, rhoj, avg)
@@ -214,6 +217,7 @@ def finish_weights(unk, nnb, nbb, col, wgt, rho, eta, vel, avg, wsum, bsum, bvel
         bz = 0.0
         for k in range(width - nbb[i], width):
             # wall: η_j = η_i ρ_i/ρ_j (the fluid's dynamic viscosity), so K_ij = 2η_i/ρ_j
+            # (solver.boundary.wall_pair_visc, multiplied in this order to keep this step's rounding)
             j = col[i, k]
             w = wgt[i, k] * 2.0 * ei / np.float64(rho[j])
             wgt[i, k] = w
@@ -388,12 +392,21 @@ class ViscousSolver:
 
     ``acc`` (by particle id, m/s²) is the viscous acceleration of the last step: the first guess of the next one
     and part of the restart state (snapshot array ``visc_acc``), so that a resumed run repeats the same iterations.
+
+    The constants of the operator are given once: ``kc`` (:func:`nnsph.kernels.kernel_constants`), ``tab`` (the
+    phase table of the force pass, rows ``T_*``), ``vnorm`` / ``gnorm`` (1/c of the laminar term / of an SPH
+    gradient), ``avg`` (the ViscousAveraging code). :meth:`build` and :meth:`solve` then read only three things of
+    the run they are handed (a :class:`solver.simulation.Simulation`): ``p`` (the particles,
+    :class:`solver.state.Particles`, just sorted), ``cells`` (the cell list, :class:`solver.neighbours.CellList`)
+    and ``gdot`` (the shear-rate array the SPH gradient fills).
     """
 
     def __init__(self, kernel: int, mode: int, tol: float, maxit: int, picard: int, nthreads: int, np_ids: int,
-                 dim: int):
+                 dim: int, kc: np.ndarray, tab: np.ndarray, vnorm: float, gnorm: float, avg: int):
         self.kernel = kernel
         self.mode = mode        # ETA_GIVEN, ETA_FDA or ETA_SPH
+        self.kc, self.tab, self.vnorm, self.gnorm, self.avg = kc, tab, float(vnorm), float(gnorm), int(avg)
+        self.nph = tab.shape[1] - 1
         self.tol = tol
         self.maxit = maxit
         self.picard = picard
@@ -430,18 +443,17 @@ class ViscousSolver:
         """The pair table at the current (just sorted) state of ``sim`` (:class:`solver.simulation.Simulation`)."""
         p = sim.p
         m = p.m
-        self._ensure(p.cap, sim.grid.ncells)
+        self._ensure(p.cap, sim.cells.ncells)
         _image_sources(p.img, p.idp, m, self.src)
-        self.unk = np.nonzero((p.img[:m] == 0) & (p.ph[:m] != sim.nph))[0]
+        self.unk = np.nonzero((p.img[:m] == 0) & ~boundary_mask(p.ph[:m], self.nph))[0]
         self.m = m
         self._fill(sim)
 
     def _fill(self, sim) -> None:
-        p, g = sim.p, sim.grid
+        p, g = sim.p, sim.cells
         while True:
-            sweep(self.kernel, self.mode, p.pos, p.vel, p.rho, p.eta, sim.gdot, p.ph, p.img, p.idp, self.m, sim.cbeg,
-                  g.n, g.reach, sim.kc, sim.tabarr, float(sim.prm[P_VNORM]), float(sim.prm[P_PNORM]),
-                  int(sim.iprm[I_VAVG]), self.src,
+            sweep(self.kernel, self.mode, p.pos, p.vel, p.rho, p.eta, sim.gdot, p.ph, p.img, p.idp, self.m, g.cbeg,
+                  g.n, g.reach, self.kc, self.tab, self.vnorm, self.gnorm, self.avg, self.src,
                   self.nnb, self.nbb, self.col, self.wgt, self.wsum, self.bsum, self.bvel, self.etamax)
             longest = int((self.nnb[: self.m] + self.nbb[: self.m]).max()) if self.m else 0
             if longest <= self.width:
@@ -449,8 +461,8 @@ class ViscousSolver:
             self.width = longest + 8          # a compressed region: widen the table and sweep again
             self._alloc_table()
         if self.mode != ETA_FDA:
-            finish_weights(self.unk, self.nnb, self.nbb, self.col, self.wgt, p.rho, p.eta, p.vel,
-                           int(sim.iprm[I_VAVG]), self.wsum, self.bsum, self.bvel)
+            finish_weights(self.unk, self.nnb, self.nbb, self.col, self.wgt, p.rho, p.eta, p.vel, self.avg,
+                           self.wsum, self.bsum, self.bvel)
         self.eta_max = float(self.etamax[: g.ncells].max()) if g.ncells else 0.0
 
     def solve(self, sim, dt: float) -> None:
@@ -467,9 +479,9 @@ class ViscousSolver:
             if k > 0:
                 # η from the latest velocities (images carry the velocity of their real particle)
                 p.vel[unk] = self.x[unk]
-                sim.refresh_image_velocities()
+                self.refresh_image_velocities(p)
                 self._fill(sim)
-            _system(unk, sim.tab.mass, p.ph, self.vstar, self.wsum, self.bsum, self.bvel, dt, self.diag, self.rhs,
+            _system(unk, self.tab[T_MASS], p.ph, self.vstar, self.wsum, self.bsum, self.bvel, dt, self.diag, self.rhs,
                     self.q)
             it, res = pcg(self.nnb, self.col, self.wgt, self.diag, self.rhs, dt, unk, self.x, self.r, self.z,
                           self.pv, self.q, self.part, self.tol, self.maxit)
@@ -478,6 +490,12 @@ class ViscousSolver:
             if it >= self.maxit and res > self.tol:
                 self.failed += 1
         _finish(unk, p.idp, self.x, self.vstar, dt, p.vel, self.acc)
+
+    def refresh_image_velocities(self, p) -> None:
+        """Periodic images take the velocity of their real particle (after this step changed it)."""
+        k = np.nonzero(p.img[: p.m])[0]
+        if k.size:
+            p.vel[k] = p.vel[self.src[p.idp[k]]]
 
     def nbytes(self) -> int:
         names = ("nnb", "nbb", "wsum", "bsum", "diag", "bvel", "rhs", "x", "r", "z", "pv", "q", "vstar", "col", "wgt",

@@ -29,6 +29,8 @@ import math
 
 from numba import njit, prange
 
+from .boundary import clamp_density, is_boundary
+
 OUT_POS, OUT_RHO, OUT_MOVE = 1, 2, 3
 
 
@@ -75,12 +77,12 @@ def symplectic_predictor(pos, vel, rho, pos0, vel0, rho0, ace, ar, ph, img, m, n
     for i in prange(m):
         if img[i] != 0:
             continue
-        if ph[i] == nph:
+        if is_boundary(ph[i], nph):
             for a in range(3):
                 pos[i, a] = pos0[i, a]
                 vel[i, a] = vel0[i, a]
             r = rho0[i] + hdt * ar[i]
-            rho[i] = r if r > rhob0 else rhob0
+            rho[i] = clamp_density(r, rhob0)
         else:
             for a in range(3):
                 pos[i, a] = pos0[i, a] + hdt * vel0[i, a]
@@ -100,9 +102,9 @@ def symplectic_corrector(pos, vel, rho, pos0, vel0, rho0, ace, ar, shs, ph, img,
             continue
         eps = -(ar[i] / rho[i]) * dt
         rnew = rho0[i] * (2.0 - eps) / (2.0 + eps)
-        fluid = ph[i] != nph
+        fluid = not is_boundary(ph[i], nph)
         if not fluid:
-            rho[i] = rnew if rnew > rhob0 else rhob0
+            rho[i] = clamp_density(rnew, rhob0)
             for a in range(3):
                 vel[i, a] = vel0[i, a]
                 pos[i, a] = pos0[i, a]
@@ -145,13 +147,13 @@ def verlet_step(pos, vel, rho, velm1, rhom1, ace, ar, shs, ph, img, m, nph, dt, 
     for i in prange(m):
         if img[i] != 0:
             continue
-        fluid = ph[i] != nph
+        fluid = not is_boundary(ph[i], nph)
         if euler:
             rnew = rho[i] + dt * ar[i]
         else:
             rnew = rhom1[i] + 2.0 * dt * ar[i]
         if not fluid:
-            rhom1[i] = rnew if rnew > rhob0 else rhob0
+            rhom1[i] = clamp_density(rnew, rhob0)
             for a in range(3):
                 velm1[i, a] = vel[i, a]
             continue

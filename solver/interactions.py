@@ -45,18 +45,24 @@ For a pair i, j (x_ij = x_i - x_j, v_ij = v_i - v_j, r = |x_ij|, ∇_iW_ij = F(r
   neighbour; DDT 3 skips boundary neighbours only.
 - shifting sums (Lind et al. 2012): ∇C_i = Σ_j (m_j/ρ_j) ∇_iW_ij and w_i = -Σ_j (m_j/ρ_j) x_ij·∇_iW_ij.
 
-Boundary particles (DBC) get only the continuity sum, over fluid neighbours, with the fluid's phase mass.
+Boundary particles (DBC) get only the continuity sum, over fluid neighbours, with the fluid's phase mass; every
+boundary rule is a function of :mod:`solver.boundary`.
 
-Implementation: the symmetric half stencil (:mod:`solver.neighbours`) visits each pair once and adds the
-contributions to *both* particles; each thread owns a contiguous range of cells and writes into its own buffers
-(``bace[t]``, ``bar[t]``, ...), which :func:`reduce_forces` sums in a fixed order — the result is deterministic for a
-given thread count. The kernel (Wendland / cubic) and the viscous operator (artificial / Morris) are compile-time
-literals: choosing them costs nothing per pair, and each combination is compiled (and cached) only when used.
+Implementation: each physics term above is a small pure function on scalars in :mod:`solver.terms` (its equation
+and paper in its docstring; the same source compiles as GPU device functions); :func:`_force_body` is the one
+neighbour loop that composes them. The symmetric half stencil (:mod:`solver.neighbours`) visits each pair once and
+adds the contributions to *both* particles; each thread owns a contiguous range of cells and writes into its own
+window of the flat buffers (``bace``, ``bar``, ...; :func:`thread_windows`: the particles its cells and their
+forward stencil reach, about m/T + two cell layers instead of m), which :func:`reduce_forces` sums in thread
+order — the result is deterministic for a given thread count. The kernel (Wendland / cubic) and the viscous operator
+are compile-time constants of each specialisation, generated on first use by :func:`force_pass`: choosing them
+costs nothing per pair, and only the combination a run uses is compiled (and cached).
 """
 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 from numba import njit, prange
@@ -64,7 +70,11 @@ from numba import njit, prange
 from nnsph.rheology import eta_app, shear_rate_of
 
 from nnsph.kernels import CUBIC, WENDLAND, f_numpy, kernel_f, tensile_factor
+from .boundary import is_boundary, pair_alpha, receives_momentum, wall_etas
 from .neighbours import stencil_rows
+from .terms import (AVG_ARITHMETIC, AVG_GEOMETRIC, AVG_HARMONIC, continuity, ddt_base, ddt_fourtakas,  # noqa: F401
+                    ddt_molteni, fda_shear_rate, pair_visc, pow_series, pressure_factor, tensile_coef,
+                    visc_artificial, visc_morris, visc_stress)
 
 VISC_ARTIFICIAL = 1
 VISC_MORRIS = 2
@@ -77,62 +87,6 @@ VISC_STRESS = 3
 VISC_STRESS_FDA = 13
 
 
-@njit(cache=True, inline="always")
-def pow_series(s, a):
-    """(1 + s)^a - 1, by its Taylor series for |s| < 1e-2 (relative error < s⁴ ≈ 1e-8), else by pow."""
-    if -1e-2 < s < 1e-2:
-        return a * s * (1.0 + (a - 1.0) * s * (0.5 + (a - 2.0) * s * (1.0 / 6.0 + (a - 3.0) * s / 24.0)))
-    return (1.0 + s) ** a - 1.0
-
-
-@njit(cache=True, inline="always")
-def visc_artificial(dot, ir2e, h, alpha, cbar, rhosum, F, dx, dy, dz):
-    """Artificial viscosity acceleration of i per unit mass of j (Monaghan 1992): -Π_ij ∇_iW_ij, with
-    ``ir2e`` = 1/(r² + η²) and ``rhosum`` = ρ_i + ρ_j = 2ρ̄."""
-    if dot >= 0.0:
-        return 0.0, 0.0, 0.0
-    pi_ij = -2.0 * alpha * cbar * h * dot * ir2e / rhosum
-    s = -pi_ij * F
-    return s * dx, s * dy, s * dz
-
-
-#: ``ViscousAveraging``: the mean μ̄_ij of the two dynamic viscosities μ = ρη in a viscous pair (:func:`pair_visc`)
-AVG_HARMONIC, AVG_ARITHMETIC, AVG_GEOMETRIC = 0, 1, 2
-
-
-@njit(cache=True, inline="always")
-def pair_visc(eta_i, eta_j, rho_i, rho_j, avg):
-    """K_ij = 2 μ̄_ij/(ρ_i ρ_j) of the Morris and pair-stress operators [m²/s per kg/m³], from the kinematic η_i, η_j.
-
-    μ̄_ij is the ``avg`` mean of μ_i = ρ_iη_i and μ_j = ρ_jη_j (GPUSPH's viscous averaging; all three equal μ for
-    one uniform viscosity, and harmonic ≤ geometric ≤ arithmetic):
-
-    - ``AVG_HARMONIC`` 2μ_iμ_j/(μ_i + μ_j): K = 4η_iη_j/(ρ_iη_i + ρ_jη_j); the series conductance of a material
-      interface halfway between i and j, so the stress is continuous across two Newtonian layers (Cleary 1998,
-      Appl. Math. Model. 22:981; Hu & Adams 2006, JCP 213:844);
-    - ``AVG_ARITHMETIC`` (μ_i + μ_j)/2: K = (ρ_iη_i + ρ_jη_j)/(ρ_iρ_j), the form of Morris, Fox & Zhu 1997 eq. 8
-      and of DualSPHysics' NN Morris term; inside one viscoplastic phase it does not let the yielded neighbours'
-      low η soften the plug edge (docs/rheology.md, "Pair viscosity");
-    - ``AVG_GEOMETRIC`` sqrt(μ_iμ_j): K = 2 sqrt(η_iη_j/(ρ_iρ_j)).
-    """
-    if avg == AVG_ARITHMETIC:
-        return (rho_i * eta_i + rho_j * eta_j) / (rho_i * rho_j)
-    if avg == AVG_GEOMETRIC:
-        return 2.0 * math.sqrt(eta_i * eta_j / (rho_i * rho_j))
-    den = rho_i * eta_i + rho_j * eta_j
-    return 4.0 * eta_i * eta_j / den if den > 0.0 else 0.0
-
-
-@njit(cache=True, inline="always")
-def visc_morris(eta_i, eta_j, rho_i, rho_j, F, dvx, dvy, dvz, avg):
-    """Morris laminar acceleration of i per unit mass of j: K_ij F v_ij (K_ij of :func:`pair_visc`).
-
-    (x_ij·∇_iW_ij)/r² = F is finite at r = 0 for both kernels, so the η² = 0.01h² guard of DualSPHysics'
-    (x·∇W)/(r² + η²) is not needed here; keeping it would lower the viscosity by 2 % at h = √2·dp."""
-    s = pair_visc(eta_i, eta_j, rho_i, rho_j, avg) * F
-    return s * dvx, s * dvy, s * dvz
-
-
 #: rows of ``tab`` (per phase, last column = boundary) and entries of ``prm`` / ``iprm``
 T_MASS, T_CS, T_RHO0, T_B, T_GAMMA, T_NU, T_R0B, T_IGAM = range(8)   # T_R0B = ρ0/B, T_IGAM = 1/γ
 T_LAW = 8   # rows T_LAW..T_LAW+6: the law (K, τ_y, m, n, τ_max, Bi_multi, cap) of nnsph.rheology.eta_app
@@ -143,14 +97,6 @@ I_NPH, I_DDT, I_SHIFT, I_REACH, I_VAVG = range(5)
 
 
 @njit(cache=True, inline="always")
-def fda_shear_rate(dvx, dvy, dvz, dx, dy, dz, r2):
-    """Pair shear rate γ̇_ij = sqrt(2 D:D) of the finite-difference gradient (∇v)_ab = dv_a x_b / r² (Shao & Lo
-    2003), D = ½(∇v + ∇vᵀ): 2 D:D = |dv|²/r² + (dv·x)²/r⁴ (simple shear across the pair: γ̇ = |du/dz|)."""
-    dot = dvx * dx + dvy * dy + dvz * dz
-    return math.sqrt((dvx * dvx + dvy * dvy + dvz * dvz) / r2 + dot * dot / (r2 * r2))
-
-
-@njit(cache=True, inline="always")
 def law_eta(tab, k, gd):
     """η of phase ``k`` at shear rate ``gd`` from the law rows of ``tab`` (:func:`nnsph.rheology.eta_app`)."""
     return eta_app(gd, tab[T_LAW, k], tab[T_LAW + 1, k], tab[T_LAW + 2, k], tab[T_LAW + 3, k], tab[T_LAW + 4, k],
@@ -158,11 +104,32 @@ def law_eta(tab, k, gd):
 
 
 @njit(inline="always")
-def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                bace, bar, bdd, bflag, bsh, bvdt, rows):
-    """One sweep over all pairs; see the module docstring. Writes the per-thread buffers (zeroed here).
+def pair_etas(VISC, tab, eta, j, pi, pj, bi, bj, etai, dvx, dvy, dvz, dx, dy, dz, r2):
+    """(η_i, η_j) of a viscous pair [m²/s] before the wall rule: with FDA each side's law at the pair shear rate
+    (:func:`solver.terms.fda_shear_rate`; a wall side takes the fluid's value), else the pre-pass values ``eta``."""
+    if VISC == VISC_MORRIS_FDA or VISC == VISC_STRESS_FDA:
+        gij = fda_shear_rate(dvx, dvy, dvz, dx, dy, dz, r2)
+        if bi:
+            etaj = law_eta(tab, pj, gij)
+            etaii = etaj
+        else:
+            etaii = law_eta(tab, pi, gij)
+            etaj = etaii if (bj or pj == pi) else law_eta(tab, pj, gij)
+    else:
+        etaj = etai if bj else np.float64(eta[j])
+        etaii = etaj if bi else etai
+    return etaii, etaj
 
-    ``KERNEL`` and ``VISC`` are constants of each compiled variant (:data:`FORCE_PASSES`)."""
+
+@njit(inline="always")
+def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
+                woff, wlo, whi, bace, bar, bdd, bflag, bsh, bvdt, rows):
+    """The neighbour loop of the force pass: every pair once (half stencil), composed of the pair terms of
+    :mod:`solver.terms` and the boundary rules of :mod:`solver.boundary`; see the module docstring.
+
+    Thread ``t`` writes particle ``k`` at ``woff[t] + k`` of the flat buffers, for k in its window
+    ``wlo[t]..whi[t]`` (zeroed here; :func:`thread_windows`). ``KERNEL`` and ``VISC`` are compile-time constants
+    of each specialisation (:func:`force_pass`)."""
     nph = iprm[I_NPH]
     reach = iprm[I_REACH]
     rs = rows[0]
@@ -189,17 +156,18 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
     r2max = 4.0 * h * h
     shifting = shift_mode > 0
     for t in prange(nthreads):
-        for i in range(m):
-            bace[t, i, 0] = 0.0
-            bace[t, i, 1] = 0.0
-            bace[t, i, 2] = 0.0
-            bar[t, i] = 0.0
-            bdd[t, i] = 0.0
-            bflag[t, i] = 0
+        o = woff[t]
+        for k in range(o + wlo[t], o + whi[t]):
+            bace[k, 0] = 0.0
+            bace[k, 1] = 0.0
+            bace[k, 2] = 0.0
+            bar[k] = 0.0
+            bdd[k] = 0.0
+            bflag[k] = 0
         if shifting:
-            for i in range(m):
+            for k in range(o + wlo[t], o + whi[t]):
                 for a in range(4):
-                    bsh[t, i, a] = 0.0
+                    bsh[k, a] = 0.0
         vdtmax = 0.0
         etamax = 0.0
         for c in range(tcell[t], tcell[t + 1]):
@@ -210,7 +178,7 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
             nrows = stencil_rows(c, n, reach, cbeg, rs[t], re[t])
             for i in range(i0, i1):
                 pi = ph[i]
-                bi = pi == nph
+                bi = is_boundary(pi, nph)
                 gi = img[i] != 0
                 xi = pos[i, 0]
                 yi = pos[i, 1]
@@ -236,7 +204,7 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
                 wi = 0.0
                 tci = 0.0
                 if KERNEL == CUBIC:
-                    tci = pri * irhoi * irhoi * (0.01 if pri > 0.0 else -0.2)
+                    tci = tensile_coef(pri, irhoi)
                 for row in range(nrows):
                     js = i + 1 if row == 0 else rs[t, row]
                     je = re[t, row]
@@ -248,12 +216,13 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
                         if r2 >= r2max or r2 < 1e-18:
                             continue
                         pj = ph[j]
-                        bj = pj == nph
+                        bj = is_boundary(pj, nph)
                         if bi and bj:
                             continue
                         gj = img[j] != 0
                         if gi and gj:
                             continue
+                        oj = o + j
                         r = math.sqrt(r2)
                         F = kernel_f(KERNEL, r, kc)
                         dvx = vxi - vel[j, 0]
@@ -267,9 +236,9 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
                         vdw = dot * F
                         # continuity
                         if not gi:
-                            ari += mj * vdw * rhoi * irhoj
+                            ari += continuity(mj, vdw, rhoi, irhoj)
                         if not gj:
-                            bar[t, j] += mi * vdw * rhoj * irhoi
+                            bar[oj] += continuity(mi, vdw, rhoj, irhoi)
                         vd = dot * ir2e
                         if vd > vdtmax:
                             vdtmax = vd
@@ -277,82 +246,63 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
                             if not gi:
                                 flagi = 1
                             if not gj:
-                                bflag[t, j] = 1
-                        # momentum (fluid sides only)
+                                bflag[oj] = 1
+                        # momentum: pressure (+ tensile correction) and the viscous operator
                         prj = np.float64(press[j])
-                        pfac = (pri + prj) * irhoi * irhoj * pnorm
+                        pfac = pressure_factor(pri, prj, irhoi, irhoj, pnorm)
                         if KERNEL == CUBIC:
-                            tcj = prj * irhoj * irhoj * (0.01 if prj > 0.0 else -0.2)
-                            pfac += tensile_factor(KERNEL, r, kc) * (tci + tcj)
+                            pfac += tensile_factor(KERNEL, r, kc) * (tci + tensile_coef(prj, irhoj))
                         fx = pfac * F * dx
                         fy = pfac * F * dy
                         fz = pfac * F * dz
                         if VISC == VISC_ARTIFICIAL:
                             cbar = ci if ci > pcs[pj] else pcs[pj]
-                            alpha = visc_alpha * visc_bfac if (bi or bj) else visc_alpha
+                            alpha = pair_alpha(visc_alpha, visc_bfac, bi or bj)
                             qx, qy, qz = visc_artificial(dot, ir2e, h, alpha, cbar, rhoi + rhoj, F, dx, dy, dz)
                             fx -= qx
                             fy -= qy
                             fz -= qz
                         else:
+                            etaii, etaj = pair_etas(VISC, tab, eta, j, pi, pj, bi, bj, etai, dvx, dvy, dvz, dx, dy,
+                                                    dz, r2)
                             if VISC == VISC_MORRIS_FDA or VISC == VISC_STRESS_FDA:
-                                # η of each side's law at the pair shear rate (boundary side: the fluid's)
-                                gij = fda_shear_rate(dvx, dvy, dvz, dx, dy, dz, r2)
-                                if bi:
-                                    etaj = law_eta(tab, pj, gij)
-                                    etaii = etaj
-                                else:
-                                    etaii = law_eta(tab, pi, gij)
-                                    etaj = etaii if (bj or pj == pi) else law_eta(tab, pj, gij)
                                 if etaii > etamax:
                                     etamax = etaii
                                 if etaj > etamax:
                                     etamax = etaj
-                            else:
-                                etaj = etai if bj else np.float64(eta[j])
-                                etaii = etaj if bi else etai
-                            # the wall side carries the fluid's dynamic viscosity μ = ρη (a boundary particle's
-                            # ρ is near the reference ρ0, not the phase's ρ_k): η_wall = η_fluid·ρ_fluid/ρ_wall
-                            if bj:
-                                etaj = etaii * rhoi * irhoj
-                            elif bi:
-                                etaii = etaj * rhoj * irhoi
+                            etaii, etaj = wall_etas(etaii, etaj, bi, bj, rhoi, rhoj, irhoi, irhoj)
                             if VISC == VISC_STRESS or VISC == VISC_STRESS_FDA:
-                                # pair stress: D'_ij·x_ij = ½v_ij + ⅙x_ij (v_ij·x_ij)/r² in place of v_ij
-                                pv = dot / (6.0 * r2)
-                                qx, qy, qz = visc_morris(etaii, etaj, rhoi, rhoj, vnorm * F, 0.5 * dvx + pv * dx,
-                                                         0.5 * dvy + pv * dy, 0.5 * dvz + pv * dz, vavg)
+                                qx, qy, qz = visc_stress(etaii, etaj, rhoi, rhoj, vnorm * F, dvx, dvy, dvz, dx, dy,
+                                                         dz, dot, r2, vavg)
                             else:
                                 qx, qy, qz = visc_morris(etaii, etaj, rhoi, rhoj, vnorm * F, dvx, dvy, dvz, vavg)
                             fx -= qx
                             fy -= qy
                             fz -= qz
                         # fx is now the "force" f with dv_i/dt = -m_j f and dv_j/dt = +m_i f
-                        if not bi and not gi:
+                        if receives_momentum(bi) and not gi:
                             ax -= mj * fx
                             ay -= mj * fy
                             az -= mj * fz
-                        if not bj and not gj:
-                            bace[t, j, 0] += mi * fx
-                            bace[t, j, 1] += mi * fy
-                            bace[t, j, 2] += mi * fz
-                        # density diffusion
+                        if receives_momentum(bj) and not gj:
+                            bace[oj, 0] += mi * fx
+                            bace[oj, 1] += mi * fy
+                            bace[oj, 2] += mi * fz
+                        # density diffusion (fluid pairs of one phase)
                         if ddt_mode != 0 and not bi and not bj and pi == pj:
-                            base = ddt_coef * ci * F * r2 * ir2e
+                            base = ddt_base(ddt_coef, ci, F, r2, ir2e)
                             if ddt_mode == 1:
-                                di = base * (rhoi * irhoj - 1.0) * mj
-                                dj = base * (rhoj * irhoi - 1.0) * mi
+                                di = ddt_molteni(base, rhoi, irhoj, mj)
+                                dj = ddt_molteni(base, rhoj, irhoi, mi)
                             else:
-                                r0 = prho0[pi]
                                 s = -pr0b[pi] * (gdx * dx + gdy * dy + gdz * dz)
-                                ig = pigam[pi]
-                                di = -base * ((rhoj - rhoi) - r0 * pow_series(s, ig)) * mj * irhoj
-                                dj = -base * ((rhoi - rhoj) - r0 * pow_series(-s, ig)) * mi * irhoi
+                                di = ddt_fourtakas(base, rhoi, rhoj, irhoj, mj, prho0[pi], s, pigam[pi])
+                                dj = ddt_fourtakas(base, rhoj, rhoi, irhoi, mi, prho0[pi], -s, pigam[pi])
                             if not gi:
                                 ddi += di
                             if not gj:
-                                bdd[t, j] += dj
-                        # shifting sums
+                                bdd[oj] += dj
+                        # shifting sums (Lind et al. 2012): ∇C = Σ V_j ∇_iW_ij, w = -Σ V_j x_ij·∇_iW_ij
                         if shifting:
                             use_i = not bi and not gi and (not bj or shift_mode == 3)
                             use_j = not bj and not gj and (not bi or shift_mode == 3)
@@ -370,113 +320,87 @@ def _force_body(KERNEL, VISC, pos, vel, rho, press, eta, sten, ph, img, m, cbeg,
                                 wi -= vj * F * r2
                             if use_j:
                                 vi = mi * irhoi
-                                bsh[t, j, 0] -= vi * F * dx
-                                bsh[t, j, 1] -= vi * F * dy
-                                bsh[t, j, 2] -= vi * F * dz
-                                bsh[t, j, 3] -= vi * F * r2
+                                bsh[oj, 0] -= vi * F * dx
+                                bsh[oj, 1] -= vi * F * dy
+                                bsh[oj, 2] -= vi * F * dz
+                                bsh[oj, 3] -= vi * F * r2
                 if not gi:
-                    bace[t, i, 0] += ax
-                    bace[t, i, 1] += ay
-                    bace[t, i, 2] += az
-                    bar[t, i] += ari
-                    bdd[t, i] += ddi
+                    oi = o + i
+                    bace[oi, 0] += ax
+                    bace[oi, 1] += ay
+                    bace[oi, 2] += az
+                    bar[oi] += ari
+                    bdd[oi] += ddi
                     if flagi:
-                        bflag[t, i] = 1
+                        bflag[oi] = 1
                     if shifting:
-                        bsh[t, i, 0] += gxi
-                        bsh[t, i, 1] += gyi
-                        bsh[t, i, 2] += gzi
-                        bsh[t, i, 3] += wi
+                        bsh[oi, 0] += gxi
+                        bsh[oi, 1] += gyi
+                        bsh[oi, 2] += gzi
+                        bsh[oi, 3] += wi
         bvdt[t, 0] = vdtmax
         bvdt[t, 1] = etamax
-
-
-_VISC_NAMES = {VISC_ARTIFICIAL: "artificial", VISC_MORRIS: "morris", VISC_MORRIS_FDA: "morrisfda",
-               VISC_STRESS: "stress", VISC_STRESS_FDA: "stressfda"}
-
-
-def _variant(kernel, visc):
-    return f"force_pass_{'wendland' if kernel == WENDLAND else 'cubic'}_{_VISC_NAMES[visc]}"
 
 
 #: fast-math flags of the force pass: FMA contraction, reciprocal and reassociation; no "no-NaN/no-Inf"
 #: assumption, so non-finite values still propagate to the checks of the integrator
 FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
 
-
-# One compiled (and cached) function per kernel × viscous operator; the run picks one at start-up.
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_wendland_artificial(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                                   bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(WENDLAND, VISC_ARTIFICIAL, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
+#: the viscous operators a force pass can be specialised for, and their names
+VISC_NAMES = {VISC_ARTIFICIAL: "artificial", VISC_MORRIS: "morris", VISC_MORRIS_FDA: "morrisfda",
+              VISC_STRESS: "stress", VISC_STRESS_FDA: "stressfda"}
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_cubic_artificial(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                                bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(CUBIC, VISC_ARTIFICIAL, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
+@lru_cache(maxsize=None)
+def force_pass(kernel: int, visc: int):
+    """The compiled force pass for a kernel (:mod:`nnsph.kernels`) and viscous operator: the neighbour loop
+    :func:`_force_body` with both as compile-time constants (the branches of the other operators are removed).
+
+    Generated on first use and cached on disk (Numba keys the cache on the closure's constants), so a run compiles
+    only the one specialisation its scheme selects."""
+    if kernel not in (WENDLAND, CUBIC) or visc not in VISC_NAMES:
+        raise ValueError(f"no force pass for kernel {kernel}, viscous operator {visc}")
+    KERNEL = kernel
+    VISC = visc
+
+    def fpass(pos, vel, rho, press, eta, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm, woff, wlo, whi, bace,
+              bar, bdd, bflag, bsh, bvdt, rows):
+        _force_body(KERNEL, VISC, pos, vel, rho, press, eta, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
+                    woff, wlo, whi, bace, bar, bdd, bflag, bsh, bvdt, rows)
+
+    fpass.__name__ = fpass.__qualname__ = \
+        f"force_pass_{'wendland' if kernel == WENDLAND else 'cubic'}_{VISC_NAMES[visc]}"
+    return njit(cache=True, parallel=True, fastmath=FASTMATH)(fpass)
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_wendland_morris(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                               bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(WENDLAND, VISC_MORRIS, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
+@njit(cache=True)
+def thread_windows(cbeg, tcell, n, reach, wlo, whi, woff):
+    """The particle range each thread of the force pass writes, and its place in the flat buffers.
 
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_cubic_morris(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                            bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(CUBIC, VISC_MORRIS, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
-
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_wendland_morrisfda(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                                  bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(WENDLAND, VISC_MORRIS_FDA, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
-
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_cubic_morrisfda(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                               bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(CUBIC, VISC_MORRIS_FDA, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
-
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_wendland_stress(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                               bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(WENDLAND, VISC_STRESS, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
-
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_cubic_stress(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                            bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(CUBIC, VISC_STRESS, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
-
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_wendland_stressfda(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                                  bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(WENDLAND, VISC_STRESS_FDA, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
-
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def force_pass_cubic_stressfda(pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab, prm, iprm,
-                               bace, bar, bdd, bflag, bsh, bvdt, rows):
-    _force_body(CUBIC, VISC_STRESS_FDA, pos, vel, rho, press, eta, sten, ph, img, m, cbeg, n, tcell, kc, tab,
-                prm, iprm, bace, bar, bdd, bflag, bsh, bvdt, rows)
-
-
-FORCE_PASSES = {(k, v): globals()[_variant(k, v)] for k in (WENDLAND, CUBIC)
-                for v in (VISC_ARTIFICIAL, VISC_MORRIS, VISC_MORRIS_FDA, VISC_STRESS, VISC_STRESS_FDA)}
+    Thread t owns the cells tcell[t]..tcell[t+1]-1; the half stencil reaches from a cell c only cells up to
+    c + R·(n_x n_y + n_x + 1) (R = ``reach``), so the thread writes the particles of
+    ``wlo[t] = cbeg[tcell[t]]`` .. ``whi[t] = cbeg[min(c_last + R(n_x n_y + n_x + 1), n_cells - 1) + 1]``.
+    ``woff[t]`` = (start of the window in the buffer) - wlo[t]. Returns the buffer length Σ (whi - wlo): about
+    m + T·(particles of 2R cell layers), instead of T·m for a full buffer per thread."""
+    nthreads = tcell.shape[0] - 1
+    ncells = n[0] * n[1] * n[2]
+    span = reach * (n[0] * n[1] + n[0] + 1)
+    total = 0
+    for t in range(nthreads):
+        c0 = tcell[t]
+        c1 = tcell[t + 1]
+        lo = cbeg[c0]
+        hi = lo
+        if c1 > c0:
+            last = c1 - 1 + span
+            if last > ncells - 1:
+                last = ncells - 1
+            hi = cbeg[last + 1]
+        wlo[t] = lo
+        whi[t] = hi
+        woff[t] = total - lo
+        total += hi - lo
+    return total
 
 
 def select_viscous_operator(visco_treatment: int, fda: bool) -> int:
@@ -487,6 +411,7 @@ def select_viscous_operator(visco_treatment: int, fda: bool) -> int:
     if fda and visco_treatment == VISC_STRESS:
         return VISC_STRESS_FDA
     return visco_treatment
+
 
 
 def pair_stress_lattice_factor(kind: int, dim: int, h: float, dp: float) -> float:
@@ -506,19 +431,14 @@ def pair_stress_lattice_factor(kind: int, dim: int, h: float, dp: float) -> floa
     return float(-(f * z[sel] ** 2 * (0.5 + x[sel] ** 2 / (6.0 * r2[sel]))).sum() * dp ** dim)
 
 
-def select_force_pass(kernel: int, visc: int):
-    """The compiled force pass for a kernel (:mod:`nnsph.kernels`) and viscous operator."""
-    return FORCE_PASSES[(kernel, visc)]
-
-
 @njit(cache=True, parallel=True)
-def reduce_forces(bace, bar, bdd, bflag, bsh, m, ph, img, vel, nph, gravity, dim, ddt_mode, shift_mode,
-                  all_particles, ace, ar, shs, out_max):
-    """Sum the per-thread buffers into ``ace`` (+ gravity for fluid; y = 0 in 2D), ``ar`` (+ density diffusion
+def reduce_forces(woff, wlo, whi, bace, bar, bdd, bflag, bsh, m, ph, img, vel, nph, gravity, dim, ddt_mode,
+                  shift_mode, all_particles, ace, ar, shs, out_max):
+    """Sum the per-thread buffers (thread t's window of :func:`thread_windows`, in thread order) into ``ace`` (+ gravity for fluid; y = 0 in 2D), ``ar`` (+ density diffusion
     unless switched off near boundaries) and the shifting sums ``shs`` (∇C, w; zeroed when the shifting mode
     ignores boundaries and the particle has one). ``out_max[k] = (max |a| without gravity over fluid,
     max |v| over fluid or all particles)`` for chunk k."""
-    nthreads = bace.shape[0]
+    nthreads = woff.shape[0]
     nchunk = out_max.shape[0]
     ddt_cut = ddt_mode == 1 or ddt_mode == 2
     shift_cut = shift_mode == 1 or shift_mode == 2
@@ -537,16 +457,18 @@ def reduce_forces(bace, bar, bdd, bflag, bsh, m, ph, img, vel, nph, gravity, dim
             sd = 0.0
             fl = 0
             for t in range(nthreads):
-                sx += bace[t, i, 0]
-                sy += bace[t, i, 1]
-                sz += bace[t, i, 2]
-                sr += bar[t, i]
-                sd += bdd[t, i]
-                fl |= bflag[t, i]
+                if wlo[t] <= i < whi[t]:
+                    k = woff[t] + i
+                    sx += bace[k, 0]
+                    sy += bace[k, 1]
+                    sz += bace[k, 2]
+                    sr += bar[k]
+                    sd += bdd[k]
+                    fl |= bflag[k]
             if not (ddt_cut and fl != 0):
                 sr += sd
             ar[i] = sr
-            fluid = ph[i] != nph
+            fluid = not is_boundary(ph[i], nph)
             if dim == 2:
                 sy = 0.0
             if fluid:
@@ -569,7 +491,8 @@ def reduce_forces(bace, bar, bdd, bflag, bsh, m, ph, img, vel, nph, gravity, dim
                     for a in range(4):
                         acc = 0.0
                         for t in range(nthreads):
-                            acc += bsh[t, i, a]
+                            if wlo[t] <= i < whi[t]:
+                                acc += bsh[woff[t] + i, a]
                         shs[i, a] = acc
                 else:
                     for a in range(4):
@@ -580,7 +503,7 @@ def reduce_forces(bace, bar, bdd, bflag, bsh, m, ph, img, vel, nph, gravity, dim
 
 @njit(cache=True, parallel=True)
 def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, nph, pmass, law, gnorm, src,
-                  gamma_dot, eta, sten):
+                  gamma_dot, eta):
     """Apparent viscosity of every particle from the SPH velocity gradient (DualSPHysics VelocityGradientType 2).
 
     For each real fluid particle: (∇v)_ab = gnorm Σ_j (m_j/ρ_j) (v_j - v_i)_a (∇_iW_ij)_b over the full stencil
@@ -590,9 +513,8 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
     gradient; docs/rheology.md), γ̇_i = sqrt(2 D:D) (:func:`nnsph.rheology.shear_rate_of`) and
     η_i = :func:`nnsph.rheology.eta_app` (γ̇_i; the law of its phase, row ``law[ph_i]`` = (K, τ_y, m, n, τ_max,
     Bi_multi, cap)), kinematic [m²/s]. Periodic images copy γ̇ and η of their real particle (``src``: scratch of
-    length max idp + 1). Boundary particles get η = 0 (the viscous terms use η_j = η_i at walls). ``sten`` (m × 6:
-    xx, yy, zz, xy, xz, yz) receives the specific viscous stress S_i = τ_i/ρ_i = 2 η_i D_i [m²/s²] (0 for boundary
-    particles), a diagnostic: the force pass uses the pair stress, not S_i."""
+    length max idp + 1). Boundary particles get η = 0 (the viscous terms give a wall neighbour the fluid's
+    dynamic viscosity, :func:`solver.boundary.wall_eta`)."""
     ncx, ncy, ncz = n[0], n[1], n[2]
     h = kc[0]
     r2max = 4.0 * h * h
@@ -600,9 +522,7 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
     for i in prange(m):
         gamma_dot[i] = 0.0
         eta[i] = 0.0
-        for a in range(6):
-            sten[i, a] = 0.0
-        if img[i] != 0 or ph[i] == nph:
+        if img[i] != 0 or is_boundary(ph[i], nph):
             continue
         lo = 0
         hi = ncx * ncy * ncz
@@ -664,12 +584,6 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
         gamma_dot[i] = gd
         e = eta_app(gd, law[k, 0], law[k, 1], law[k, 2], law[k, 3], law[k, 4], law[k, 5], law[k, 6])
         eta[i] = e
-        sten[i, 0] = 2.0 * e * g00
-        sten[i, 1] = 2.0 * e * g11
-        sten[i, 2] = 2.0 * e * g22
-        sten[i, 3] = e * (g01 + g10)
-        sten[i, 4] = e * (g02 + g20)
-        sten[i, 5] = e * (g12 + g21)
     # images: the values of their real particle
     for i in range(m):
         if img[i] == 0:
@@ -679,5 +593,70 @@ def rheology_pass(KERNEL, pos, vel, rho, ph, img, idp, m, cbeg, n, reach, kc, np
             s = src[idp[i]]
             gamma_dot[i] = gamma_dot[s]
             eta[i] = eta[s]
-            for a in range(6):
-                sten[i, a] = sten[s, a]
+
+
+class ForceEvaluator:
+    """The explicit force pass of one run: the constant tables, the specialisation its scheme selects
+    (:func:`force_pass`), the per-thread windows and buffers, and the reduction (:func:`reduce_forces`).
+
+    ``tab``: the phase table rows ``T_*`` (per phase + boundary column); ``prm`` / ``iprm``: the ``P_*`` / ``I_*``
+    entries. Built once (:class:`solver.simulation.Simulation`); :meth:`evaluate` after each neighbour sort."""
+
+    def __init__(self, scheme, kc: np.ndarray, tab: np.ndarray, prm: np.ndarray, iprm: np.ndarray, nthreads: int,
+                 reach: int, gravity: np.ndarray, dim: int, all_particles: bool):
+        from .neighbours import stencil_rows_max
+        self.scheme = scheme
+        self.run = force_pass(scheme.kernel, scheme.force_operator)
+        self.kc, self.tab, self.prm, self.iprm = kc, tab, prm, iprm
+        self.gravity, self.dim, self.all_particles = gravity, dim, all_particles
+        self.nph = int(iprm[I_NPH])
+        self.woff = np.zeros(nthreads, np.int64)
+        self.wlo = np.zeros(nthreads, np.int64)
+        self.whi = np.zeros(nthreads, np.int64)
+        self.rows = np.zeros((2, nthreads, stencil_rows_max(reach)), np.int64)
+        self.bvdt = np.zeros((nthreads, 2))    # per thread: max (v_ij·x_ij)/(r²+η²), max pair η (FDA)
+        self.out_max = np.zeros((nthreads, 2))
+        self._alloc(0)
+
+    def _alloc(self, W: int) -> None:
+        self.bace = np.zeros((W, 3), np.float32)
+        self.bar = np.zeros(W, np.float32)
+        self.bdd = np.zeros(W, np.float32)
+        self.bflag = np.zeros(W, np.uint8)
+        self.bsh = np.zeros((W if self.scheme.shifting else 1, 4), np.float32)
+
+    @property
+    def vnorm(self) -> float:
+        """1/c of the viscous operator (the lattice factor it is divided by)."""
+        return float(self.prm[P_VNORM])
+
+    @property
+    def pnorm(self) -> float:
+        """1/c of an SPH gradient (pressure term, velocity-gradient passes)."""
+        return float(self.prm[P_PNORM])
+
+    def evaluate(self, p, cells) -> tuple[float, float, float]:
+        """The force pass at the sorted state ``p`` (:class:`solver.state.Particles`) with its cell list ``cells``
+        (:class:`solver.neighbours.CellList`): ``p.ace``, ``p.ar``, ``p.shs``. Returns (max |a| fluid without
+        gravity, max |v|, max (v_ij·x_ij)/(r² + η²))."""
+        m = p.m
+        cbeg, tcell, n, reach = cells.cbeg, cells.tcell, cells.grid.n, cells.grid.reach
+        W = thread_windows(cbeg, tcell, n, reach, self.wlo, self.whi, self.woff)
+        if W > self.bar.shape[0]:
+            self._alloc(int(1.1 * W) + 64)     # a margin: the windows change a little from sort to sort
+        self.run(p.pos, p.vel, p.rho, p.press, p.eta, p.ph, p.img, m, cbeg, n, tcell, self.kc, self.tab, self.prm,
+                 self.iprm, self.woff, self.wlo, self.whi, self.bace, self.bar, self.bdd, self.bflag, self.bsh,
+                 self.bvdt, self.rows)
+        s = self.scheme
+        reduce_forces(self.woff, self.wlo, self.whi, self.bace, self.bar, self.bdd, self.bflag, self.bsh, m, p.ph,
+                      p.img, p.vel, self.nph, self.gravity, self.dim, s.ddt, s.shifting, self.all_particles, p.ace,
+                      p.ar, p.shs, self.out_max)
+        return float(self.out_max[:, 0].max()), float(self.out_max[:, 1].max()), float(self.bvdt[:, 0].max())
+
+    @property
+    def pair_eta_max(self) -> float:
+        """The largest pair η of the last pass (law per pair) [m²/s]."""
+        return float(self.bvdt[:, 1].max())
+
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.bace, self.bar, self.bdd, self.bflag, self.bsh, self.bvdt, self.rows))

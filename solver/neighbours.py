@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from .boundary import is_boundary
+
 
 @dataclass
 class Grid:
@@ -52,6 +54,41 @@ class Grid:
             n[a] = max(1, int(math.floor(length / support * (1.0 - 1e-12))))
             size[a] = max(length / n[a], support) if n[a] > 1 else max(length, support)
         return cls(lo.copy(), size, n, reach)
+
+
+@dataclass
+class CellList:
+    """The cell list of a run: the grid, the cell offsets of the sorted particles (``cbeg``, n_cells + 1; the
+    particles of cell c are ``cbeg[c]..cbeg[c+1]-1``), the sort's scratch (``cptr``, ``inv``: index by particle
+    id) and the thread partition ``tcell`` (thread t owns cells ``tcell[t]..tcell[t+1]-1``). Filled by
+    :func:`counting_sort` after each neighbour sort; read by the force pass, the gradient passes and the implicit
+    step."""
+
+    grid: Grid
+    cbeg: np.ndarray
+    cptr: np.ndarray
+    tcell: np.ndarray
+    inv: np.ndarray
+
+    @classmethod
+    def empty(cls, grid: Grid, nthreads: int, n_ids: int) -> "CellList":
+        return cls(grid, np.zeros(grid.ncells + 1, np.int32), np.zeros(grid.ncells, np.int32),
+                   np.zeros(nthreads + 1, np.int64), np.full(n_ids, -1, np.int32))
+
+    @property
+    def n(self) -> np.ndarray:
+        return self.grid.n
+
+    @property
+    def reach(self) -> int:
+        return self.grid.reach
+
+    @property
+    def ncells(self) -> int:
+        return self.grid.ncells
+
+    def nbytes(self) -> int:
+        return self.cbeg.nbytes + self.cptr.nbytes + self.tcell.nbytes + self.inv.nbytes
 
 
 @njit(cache=True, inline="always")
@@ -125,8 +162,7 @@ def counting_sort(inv, cell, g_lo, g_hi, ncells, cbeg, cptr, perm, nthreads, tce
     """Counting sort by cell: reals in idp order (``inv``), then the images ``g_lo..g_hi``.
 
     Fills ``cbeg`` (ncells + 1 offsets), ``perm`` (new index → old index) and ``tcell`` (the first cell of each of
-    ``nthreads`` chunks with about equal particle counts). Returns the number of sorted entries and the largest
-    cell occupancy.
+    ``nthreads`` chunks with about equal particle counts). Returns the number of sorted entries.
     """
     for c in range(ncells + 1):
         cbeg[c] = 0
@@ -152,11 +188,6 @@ def counting_sort(inv, cell, g_lo, g_hi, ncells, cbeg, cptr, perm, nthreads, tce
         perm[cptr[c]] = g
         cptr[c] += 1
     m = cbeg[ncells]
-    maxcell = 0
-    for c in range(ncells):
-        k = cbeg[c + 1] - cbeg[c]
-        if k > maxcell:
-            maxcell = k
     tcell[0] = 0
     c = 0
     for t in range(1, nthreads):
@@ -165,7 +196,7 @@ def counting_sort(inv, cell, g_lo, g_hi, ncells, cbeg, cptr, perm, nthreads, tce
             c += 1
         tcell[t] = c
     tcell[nthreads] = ncells
-    return m, maxcell
+    return m
 
 
 @njit(cache=True, parallel=True)
@@ -206,7 +237,7 @@ def count_pairs_half(pos, ph, img, m, cbeg, n, reach, r2max, nph):
             for row in range(nrows):
                 js = i + 1 if row == 0 else rs[row]
                 for j in range(js, re[row]):
-                    if (ph[i] == nph and ph[j] == nph) or (img[i] != 0 and img[j] != 0):
+                    if (is_boundary(ph[i], nph) and is_boundary(ph[j], nph)) or (img[i] != 0 and img[j] != 0):
                         continue
                     dx = pos[i, 0] - pos[j, 0]
                     dy = pos[i, 1] - pos[j, 1]

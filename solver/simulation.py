@@ -18,11 +18,13 @@ from nnsph.errors import CaseError, RunError
 from nnsph.snapshot import TYPE_FLOATING, TYPE_FLUID, TYPE_MOVING, TYPE_NAMES, Snapshot
 
 from . import eos, integrators, interactions, motion, neighbours, periodic
-from .config import AVERAGING, IMPLICIT, SYMPLECTIC, VISC_MORRIS, Options, phase_table
+from .config import SYMPLECTIC, Options, phase_table
+from .scheme import build_scheme, viscous_norm
 from nnsph.kernels import kernel_constants, laplacian_lattice_factor, laplacian_stability_limit
 from . import implicit
 from .implicit import ViscousSolver
-from .neighbours import Grid
+from .boundary import boundary_mask
+from .neighbours import CellList, Grid
 from .state import SYMPLECTIC_EXTRA, VERLET_EXTRA, Particles
 from .timestep import TimeStep
 
@@ -134,6 +136,8 @@ class Simulation:
         if fluid.any() and phase[fluid].max() >= self.nph:
             raise CaseError(f"fluid particle with phase {phase[fluid].max()} but the case defines {self.nph} "
                             "phase(s)", case.source, None, "nnphases")
+        # every choice of the step loop, decided once (solver/scheme.py)
+        self.scheme = build_scheme(opts, self.tab)
         self.np_total = int(arr["idp"].max()) + 1 if n0 else 0
         self.mk_of = np.zeros(self.np_total, np.uint16)
         self.type_of = np.zeros(self.np_total, np.uint8)
@@ -148,14 +152,11 @@ class Simulation:
         reach = 2.0 * self.h
         glo[d.periodic] -= reach
         ghi[d.periodic] += reach
-        self.grid = Grid.covering(glo, ghi, reach, self.dim, STENCIL_REACH)
-        self.isize = 1.0 / self.grid.size
-        self.cbeg = np.zeros(self.grid.ncells + 1, np.int32)
-        self.cptr = np.zeros(self.grid.ncells, np.int32)
-        self.tcell = np.zeros(self.nthreads + 1, np.int64)
-        self.inv = np.full(self.np_total, -1, np.int32)
+        grid = Grid.covering(glo, ghi, reach, self.dim, STENCIL_REACH)
+        self.isize = 1.0 / grid.size
+        self.cells = CellList.empty(grid, self.nthreads, self.np_total)
 
-        extra = SYMPLECTIC_EXTRA if opts.step_algorithm == SYMPLECTIC else VERLET_EXTRA
+        extra = SYMPLECTIC_EXTRA if self.scheme.symplectic else VERLET_EXTRA
         cap = n0 + self._image_room(arr["pos"])
         self.p = Particles(cap, extra, shifting=opts.shifting > 0)
         p = self.p
@@ -166,7 +167,7 @@ class Simulation:
         p.ph[:n0] = np.where(fluid, phase, self.nph).astype(np.uint8)
         p.img[:n0] = 0
         p.m = n0
-        if opts.step_algorithm != SYMPLECTIC:
+        if not self.scheme.symplectic:
             p.velm1[:n0] = arr["vel_prev"] if "vel_prev" in arr else arr["vel"]
             p.rhom1[:n0] = arr["rho_prev"] if "rho_prev" in arr else arr["rho"]
         if self.dim == 2:
@@ -178,21 +179,13 @@ class Simulation:
                             f"[RhopOutMin, RhopOutMax] = [{opts.rhop_out_min:g}, {opts.rhop_out_max:g}]",
                             case.source, None, "parameters")
 
-        T, C = self.nthreads, p.cap
-        self._alloc_buffers(T, C)
-        self.out_max = np.zeros((T, 2))
+        self.gdot = np.zeros(p.cap)       # shear rate sqrt(2 D:D) of the last rheology pass [1/s]
         self.gd = self.gravity.copy()
         self.gd[d.periodic] = 0.0
         self.rhob0 = float(c.rhop0)
         o = opts
         tb = self.tab
-        # non-Newtonian phases: η from the law, per pair in the force pass (FDA gradient) or per particle in a
-        # pre-pass (SPH gradient; tests may set ``rheo`` for Newtonian phases too: the law then returns ν exactly)
-        laminar = o.visco_treatment in (VISC_MORRIS, interactions.VISC_STRESS)
-        self.fda = tb.non_newtonian and laminar and o.velocity_gradient == 1
-        self.rheo = tb.non_newtonian and laminar and not self.fda
-        self.force_pass = interactions.select_force_pass(
-            o.kernel, interactions.select_viscous_operator(o.visco_treatment, self.fda))
+        sc = self.scheme
         self.law = law = tb.law if tb.law is not None else np.array(
             [(nu, 0.0, 0.0, 1.0, 0.0, 0.0, math.inf) for nu in tb.nu], dtype=np.float64)
         self.tabarr = np.ascontiguousarray(np.vstack([np.stack([tb.mass, tb.cs, tb.rho0, tb.b, tb.gamma, tb.nu,
@@ -201,46 +194,40 @@ class Simulation:
         prm[interactions.P_ETA2] = self.eta2
         prm[interactions.P_DDT] = 2.0 * self.h * o.ddt_value
         prm[interactions.P_GX:interactions.P_GZ + 1] = self.gd
-        prm[interactions.P_ALPHA] = o.visco
+        # semi-implicit viscosity: the explicit pass keeps pressure, continuity and diffusion (artificial operator
+        # with α = 0), the Morris term is solved after the corrector (solver/implicit.py)
+        prm[interactions.P_ALPHA] = 0.0 if sc.implicit else o.visco
         prm[interactions.P_BFAC] = o.visco_bound_factor
         self.lattice_factor = laplacian_lattice_factor(o.kernel, self.dim, self.h, self.dp)
-        prm[interactions.P_VNORM] = 1.0 / (self.lattice_factor if o.visco_treatment != interactions.VISC_STRESS else
-                                           interactions.pair_stress_lattice_factor(o.kernel, self.dim, self.h, self.dp))
+        prm[interactions.P_VNORM] = viscous_norm(sc, self.lattice_factor, lambda: interactions.pair_stress_lattice_factor(
+            o.kernel, self.dim, self.h, self.dp))
         # the pressure gradient -Σ m_j (P_i + P_j)/(ρ_iρ_j) ∇W has the same lattice consistency c (Σ V F x⊗x = -c I):
         # divided by c it is exact for a linear pressure on the initial lattice, so a fluid at rest balances gravity
         # with p = ρg(H - z) instead of a pressure c⁻¹ = 0.8 % too high (h = √2·dp)
         prm[interactions.P_PNORM] = 1.0 / self.lattice_factor
-        self.prm = prm
-        # semi-implicit viscosity: the explicit pass keeps pressure, continuity and diffusion (artificial operator
-        # with α = 0), the Morris term is solved after the corrector (solver/implicit.py)
-        self.implicit = o.viscous_integration == IMPLICIT
+        iprm = np.array([self.nph, sc.ddt, sc.shifting, self.grid.reach, sc.averaging], np.int64)
+        self.forces = interactions.ForceEvaluator(sc, self.kc, self.tabarr, prm, iprm, self.nthreads,
+                                                  self.grid.reach, self.gravity, self.dim, o.dt_all_particles)
         self.visc_solver = None
-        if self.implicit:
-            self.force_pass = interactions.select_force_pass(o.kernel, interactions.VISC_ARTIFICIAL)
-            prm[interactions.P_ALPHA] = 0.0
-            mode = implicit.ETA_FDA if self.fda else (implicit.ETA_SPH if self.rheo else implicit.ETA_GIVEN)
-            self.visc_solver = ViscousSolver(o.kernel, mode, o.visc_tol, o.visc_maxit, o.visc_picard,
-                                             self.nthreads, self.np_total, self.dim)
+        if sc.implicit:
+            self.visc_solver = ViscousSolver(o.kernel, sc.eta_mode, o.visc_tol, o.visc_maxit, o.visc_picard,
+                                             self.nthreads, self.np_total, self.dim, self.kc, self.tabarr,
+                                             prm[interactions.P_VNORM], prm[interactions.P_PNORM], sc.averaging)
             if "visc_acc" in arr:
                 self.visc_solver.acc[arr["idp"]] = arr["visc_acc"]
-        self.iprm = np.array([self.nph, o.ddt, o.shifting, self.grid.reach, AVERAGING[o.viscous_averaging]],
-                             np.int64)
-        self.rows = np.zeros((2, self.nthreads, neighbours.stencil_rows_max(self.grid.reach)), np.int64)
         self.movlim = 0.9 * 2.0 * self.h
-        nu_max = float(self.tab.nu[: self.nph].max()) if opts.visco_treatment != 1 else 0.0
+        nu_max = sc.nu_max
         self.c_max = float(max(self.tab.cs.max(), c.cs0))
         # RelaxationDt is read in multiphase (NN) runs; single-phase laminar runs use h²/ν (DualSPHysics: no limit)
-        self.ts = TimeStep(self.h, opts.cfl, self.c_max, 0.0 if self.implicit else nu_max,
-                           opts.relaxation_dt if opts.rheology_treatment == 2
-                           else 1.0, opts.dt_min, opts.dt_fixed, opts.dt_fixed_table)
+        self.ts = TimeStep(self.h, opts.cfl, self.c_max, 0.0 if sc.implicit else nu_max, sc.relax, opts.dt_min,
+                           opts.dt_fixed, opts.dt_fixed_table)
         self.warnings: list[str] = []
-        self.relax = opts.relaxation_dt if opts.rheology_treatment == 2 else 1.0
         self.src = np.zeros(self.np_total, np.int32)
         self.eta_max = nu_max    # largest fluid η of the last force evaluation [m²/s]
-        if nu_max > 0 and not self.implicit:
+        if nu_max > 0 and not sc.implicit:
             # the viscous limit CFL·h²/(ν·R) against the explicit stability of the laminar operator
             limit = laplacian_stability_limit(o.kernel, self.dim, self.h, self.dp)
-            used = opts.cfl / (opts.relaxation_dt if opts.rheology_treatment == 2 else 1.0)
+            used = opts.cfl / sc.relax
             if used > limit:
                 self.warnings.append(
                     f"the viscous time-step limit CFL/RelaxationDt·h²/ν = {used:.3g} h²/ν exceeds the stability "
@@ -252,7 +239,6 @@ class Simulation:
         self.verlet_count = int(snap.meta.get("verlet_count", 0))
         self.last_dt = self.dt_next
         self.last_limit = 0
-        self.npairs_last = 0
         self.excluded: list[dict] = []
         self.n_sorted_real = n0
         self.step_limit = 0
@@ -271,22 +257,37 @@ class Simulation:
             near *= 2
         return 2 * int(1.2 * near) + 64
 
-    # -- buffers ---------------------------------------------------------------------------------------------------
-    def _alloc_buffers(self, T: int, C: int) -> None:
-        self.bace = np.zeros((T, C, 3), np.float32)
-        self.bar = np.zeros((T, C), np.float32)
-        self.bdd = np.zeros((T, C), np.float32)
-        self.bflag = np.zeros((T, C), np.uint8)
-        self.bsh = np.zeros((T, C if self.opts.shifting else 1, 4), np.float32)
-        self.bvdt = np.zeros((T, 2))     # per thread: max (v_ij·x_ij)/(r²+η²), max pair η (FDA)
-        self.gdot = np.zeros(C)       # shear rate sqrt(2 D:D) of the last rheology pass [1/s]
-        self.sten = np.zeros((C if self.opts.visco_treatment == 3 else 1, 6), np.float32)   # S = 2ηD [m²/s²]
-
     def nbytes(self) -> int:
         """Bytes of all arrays the run holds (particles, buffers, grid)."""
-        bufs = sum(a.nbytes for a in (self.bace, self.bar, self.bdd, self.bflag, self.bsh))
-        return self.p.nbytes() + bufs + self.cbeg.nbytes + self.cptr.nbytes + self.inv.nbytes \
-            + self.mk_of.nbytes + self.type_of.nbytes
+        return self.p.nbytes() + self.forces.nbytes() + self.cells.nbytes() + self.mk_of.nbytes \
+            + self.type_of.nbytes
+
+    @property
+    def fda(self) -> bool:
+        """Non-Newtonian phases, law per pair (FDA gradient): :attr:`solver.scheme.Scheme.fda`."""
+        return self.scheme.fda
+
+    @property
+    def rheo(self) -> bool:
+        """Non-Newtonian phases, SPH-gradient pre-pass: :attr:`solver.scheme.Scheme.rheo`."""
+        return self.scheme.rheo
+
+    @property
+    def implicit(self) -> bool:
+        """Semi-implicit viscous step: :attr:`solver.scheme.Scheme.implicit`."""
+        return self.scheme.implicit
+
+    @property
+    def prm(self) -> np.ndarray:
+        return self.forces.prm
+
+    @property
+    def grid(self) -> Grid:
+        return self.cells.grid
+
+    @property
+    def cbeg(self) -> np.ndarray:
+        return self.cells.cbeg
 
     @property
     def n_real(self) -> int:
@@ -295,50 +296,47 @@ class Simulation:
     # -- neighbour list ----------------------------------------------------------------------------------------
     def sort(self) -> None:
         """Rebuild the cell list: drop excluded particles and old images, make new images, sort by cell."""
-        p, d, g = self.p, self.domain, self.grid
+        p, d, cl = self.p, self.domain, self.cells
+        g = cl.grid
         m_old = p.m
-        neighbours.build_inverse(p.idp, p.img, p.out, m_old, self.inv)
+        neighbours.build_inverse(p.idp, p.img, p.out, m_old, cl.inv)
         g_end = m_old
         if d.periodic.any():
             while True:
-                g_end = periodic.make_images(p.pos, p.vel, p.rho, p.ph, p.idp, p.img, self.inv, m_old, p.cap,
+                g_end = periodic.make_images(p.pos, p.vel, p.rho, p.ph, p.idp, p.img, cl.inv, m_old, p.cap,
                                              d.periodic, d.lo, d.length, d.inc, 2.0 * self.h)
                 if g_end >= 0:
                     break
                 self._grow(int(p.cap * 1.5) + 64)
         neighbours.compute_cells(p.pos, 0, g_end, g.origin, self.isize, g.n, p.cell)
-        m, self.maxcell = neighbours.counting_sort(self.inv, p.cell, m_old, g_end, g.ncells, self.cbeg, self.cptr,
-                                                   p.perm, self.nthreads, self.tcell)
+        m = neighbours.counting_sort(cl.inv, p.cell, m_old, g_end, g.ncells, cl.cbeg, cl.cptr,
+                                     p.perm, self.nthreads, cl.tcell)
         p.reorder(p.perm, m)
         p.out[:m] = 0
         self.n_sorted_real = m - (g_end - m_old)
 
     def _grow(self, cap: int) -> None:
         self.p.grow(cap)
-        self._alloc_buffers(self.nthreads, cap)
+        self.gdot = np.zeros(cap)
 
     # -- forces --------------------------------------------------------------------------------------------------
     def evaluate(self, viscous_table: bool = False) -> tuple[float, float, float]:
         """Sort, then the force pass at the current state. Returns (max |a| fluid, max |v|, max viscous dt term).
         ``viscous_table``: also build the implicit viscous operator at this state."""
         self.sort()
-        p, o, tab = self.p, self.opts, self.tab
+        p, tab = self.p, self.tab
         m = p.m
         eos.update_pressure(p.rho, p.ph, m, tab.rho0, tab.b, tab.gamma, tab.nu, p.press, p.eta)
-        if self.rheo and not self.implicit:
+        if self.scheme.prepass_explicit:
             self.update_viscosity()
-        self.force_pass(p.pos, p.vel, p.rho, p.press, p.eta, self.sten, p.ph, p.img, m, self.cbeg, self.grid.n,
-                        self.tcell, self.kc, self.tabarr, self.prm, self.iprm, self.bace, self.bar, self.bdd,
-                        self.bflag, self.bsh, self.bvdt, self.rows)
-        interactions.reduce_forces(self.bace, self.bar, self.bdd, self.bflag, self.bsh, m, p.ph, p.img, p.vel,
-                                   self.nph, self.gravity, self.dim, o.ddt, o.shifting, o.dt_all_particles, p.ace,
-                                   p.ar, p.shs, self.out_max)
-        if self.fda and not self.implicit:
-            self._set_eta_max(float(self.bvdt[:, 1].max()))
+        self.scheme.boundary.prepare(self)
+        mx = self.forces.evaluate(p, self.cells)
+        if self.scheme.law_per_pair_explicit:
+            self._set_eta_max(self.forces.pair_eta_max)
         if viscous_table:
             self.visc_solver.build(self)
             self.eta_max = self.visc_solver.eta_max
-        return float(self.out_max[:, 0].max()), float(self.out_max[:, 1].max()), float(self.bvdt[:, 0].max())
+        return mx
 
     def update_viscosity(self) -> None:
         """The rheology pre-pass (after a sort): γ̇ and η of every particle from the law of its phase
@@ -352,28 +350,13 @@ class Simulation:
         p = self.p
         interactions.rheology_pass(self.opts.kernel, p.pos, p.vel, p.rho, p.ph, p.img, p.idp, p.m, self.cbeg,
                                    self.grid.n, self.grid.reach, self.kc, self.nph, self.tab.mass, self.law,
-                                   float(self.prm[interactions.P_PNORM]), self.src, self.gdot, p.eta, self._sten_out())
-
-    def _sten_out(self) -> np.ndarray:
-        """The stress array for the rheology pass (a scratch one when the operator does not use it)."""
-        if self.sten.shape[0] >= self.p.cap:
-            return self.sten
-        if getattr(self, "_sten_scratch", None) is None or self._sten_scratch.shape[0] < self.p.cap:
-            self._sten_scratch = np.zeros((self.p.cap, 6), np.float32)
-        return self._sten_scratch
+                                   self.forces.pnorm, self.src, self.gdot, p.eta)
 
     def _set_eta_max(self, eta_max: float) -> None:
         """The viscous dt limit h²/(η_max·RelaxationDt) from the largest fluid η of this evaluation."""
         self.eta_max = eta_max
-        self.ts.dt_visc = self.h * self.h / (eta_max * self.relax) if eta_max > 0 and not self.implicit \
+        self.ts.dt_visc = self.h * self.h / (eta_max * self.scheme.relax) if eta_max > 0 and not self.implicit \
             else math.inf
-
-    def refresh_image_velocities(self) -> None:
-        """Periodic images take the velocity of their real particle (after the implicit step changed it)."""
-        p = self.p
-        k = np.nonzero(p.img[: p.m])[0]
-        if k.size:
-            p.vel[k] = p.vel[self.visc_solver.src[p.idp[k]]]
 
     def law_lines(self) -> list[str]:
         """Log lines: the law of each non-Newtonian phase with its (explicit) viscosity cap."""
@@ -399,7 +382,7 @@ class Simulation:
         fixed = self.ts.fixed(self.t)
         shift_args = (o.shifting > 0, o.shift_coef * self.h, o.shift_tfs, 0.1 * self.dp)
         check_args = (o.rhop_out_min, o.rhop_out_max, d.lo, d.hi, d.periodic, self.dim, self.movlim, p.out)
-        if o.step_algorithm == SYMPLECTIC:
+        if self.scheme.symplectic:
             mx_n = self.evaluate()
             dt_n, lim_n = self._dt_from(mx_n)
             if fixed is not None:
@@ -454,7 +437,7 @@ class Simulation:
         self.t += dt
         self.nstep += 1
         self.last_dt = dt
-        self.last_limit = limit if o.step_algorithm != SYMPLECTIC else self.last_limit
+        self.last_limit = limit if not self.scheme.symplectic else self.last_limit
         self.step_limit = limit
         if nout:
             self._collect_excluded()
@@ -521,7 +504,7 @@ class Simulation:
         k = np.nonzero((p.img[:m] == 0) & (p.out[:m] == 0))[0]
         k = k[np.argsort(p.idp[k], kind="stable")]
         ph = p.ph[k].astype(np.int64)
-        fluid = ph != self.nph
+        fluid = ~boundary_mask(ph, self.nph)
         rho = p.rho[k]
         press = eos.pressure_numpy(rho, tab.rho0[ph], tab.b[ph], tab.gamma[ph])
         idp = p.idp[k]
@@ -546,7 +529,7 @@ class Simulation:
             out["shear_rate"] = self.gdot[k].copy()
         if self.implicit:
             out["visc_acc"] = self.visc_solver.acc[idp]
-        if self.opts.step_algorithm != SYMPLECTIC:
+        if not self.scheme.symplectic:
             out["vel_prev"] = p.velm1[k].astype(np.float64)
             out["rho_prev"] = p.rhom1[k].copy()
         return out
@@ -566,7 +549,7 @@ class Simulation:
         cat["press"] = eos.pressure_numpy(cat["rho"], tab.rho0[ph], tab.b[ph], tab.gamma[ph])
         cat["mk"] = self.mk_of[idp]
         cat["type"] = self.type_of[idp]
-        cat["phase"] = np.where(ph != self.nph, ph, 0).astype(np.uint8)
+        cat["phase"] = np.where(~boundary_mask(ph, self.nph), ph, 0).astype(np.uint8)
         return cat
 
     def effective_phases(self) -> list[dict]:
@@ -585,7 +568,7 @@ class Simulation:
 
     def state_meta(self) -> dict:
         """Run-state entries of a snapshot's meta (what --resume needs besides the arrays)."""
-        return {"time": self.t, "step": self.nstep, "dt": self.dt_next if self.opts.step_algorithm == SYMPLECTIC
+        return {"time": self.t, "step": self.nstep, "dt": self.dt_next if self.scheme.symplectic
                 else self.last_dt, "verlet_count": self.verlet_count, "domain": self.domain.to_meta(),
                 "np0": self.np0, "n_fluid0": self.n_fluid0}
 

@@ -2,6 +2,7 @@
 (= nnsph.rheology.eta_app), the Newtonian limit, multiphase mass conservation and a coarse Bingham Poiseuille
 against the exact regularised profile (slow)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -125,7 +126,7 @@ def test_newtonian_limit_reproduces_newtonian_solver():
         case, snap = channel_case(dp=0.1, nu=0.1)
         sim = _sim(case, snap)
         assert not sim.rheo
-        sim.rheo = rheo
+        sim.scheme = dataclasses.replace(sim.scheme, rheo=rheo)
         for _ in range(40):
             sim.advance()
         runs.append(sim.snapshot_arrays(with_shear=False))
@@ -228,7 +229,7 @@ def test_fda_two_phase_runs_and_dt_follows_pair_eta(vt):
         sim.advance()
     K, ty, mm, nn, tmax, bm, cap = sim.tab.law[1]
     assert K < sim.eta_max <= cap * (1 + 1e-9)
-    assert math.isclose(sim.ts.dt_visc, sim.h ** 2 / (sim.eta_max * sim.relax))
+    assert math.isclose(sim.ts.dt_visc, sim.h ** 2 / (sim.eta_max * sim.scheme.relax))
     a = sim.snapshot_arrays()
     assert np.array_equal(a["idp"], snap["idp"]) and np.all(np.isfinite(a["vel"]))
     assert a["shear_rate"].max() > 0
@@ -304,7 +305,8 @@ def test_stress_operator_damps_the_row_alternating_mode():
         u = 0.01 * np.where(row % 2 == 0, 1.0, -1.0)
         snap.arrays["vel"][:, 0] = u
         sim = _sim(case, snap)
-        sim.rheo = True          # the pre-pass as for a non-Newtonian phase: its gradient of this mode is zero
+        # the pre-pass as for a non-Newtonian phase: its gradient of this mode is zero
+        sim.scheme = dataclasses.replace(sim.scheme, rheo=True)
         sim.evaluate()
         assert np.abs(sim.gdot[: sim.p.m]).max() < 1e-9
         lam = -_by_idp(sim, "ace")[:, 0] / u
