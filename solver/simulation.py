@@ -167,9 +167,9 @@ class Simulation:
         p.img[:n0] = 0
         p.m = n0
         # per-particle rheological state: the snapshot's (resume) or the initial value of each phase's law
-        for c, name in enumerate(self.tab.state_names):
-            p.rst[:n0, c] = arr[name] if name in arr else np.where(fluid, self.tab.state_init[np.where(
-                fluid, phase, 0), c], 0.0)
+        for col, name in enumerate(self.tab.state_names):
+            p.rst[:n0, col] = arr[name] if name in arr else np.where(fluid, self.tab.state_init[np.where(
+                fluid, phase, 0), col], 0.0)
         if opts.step_algorithm != SYMPLECTIC:
             p.velm1[:n0] = arr["vel_prev"] if "vel_prev" in arr else arr["vel"]
             p.rhom1[:n0] = arr["rho_prev"] if "rho_prev" in arr else arr["rho"]
