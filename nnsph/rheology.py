@@ -290,6 +290,7 @@ LAW_ROWS = L_PAR + LAW_PARAMS
 #: kind codes (the branch of :func:`law_eta`)
 KIND_HBP = 0
 KIND_CROSS = 1
+KIND_MOORE = 2
 #: a (1, 1) state array for callers whose laws carry no state (a frozen constant inside the kernels)
 NO_STATE = np.zeros((1, 1))
 
@@ -303,6 +304,20 @@ def cross_eta(shear_rate: float, eta0: float, eta_inf: float, lam: float, m: flo
     a closed-form inverse, :class:`CrossKind`)."""
     x = lam * abs(shear_rate)
     return eta_inf + (eta0 - eta_inf) / (1.0 + x ** m)
+
+
+@numba.njit(cache=True)
+def moore_relax(lam: float, shear_rate: float, a: float, b: float, dt: float) -> float:
+    """The exact step of Moore's (1959, Trans. Br. Ceram. Soc. 58:470) structure equation dλ/dt = a(1 − λ) − bλγ̇
+    over ``dt`` at a constant shear rate: λ ← λ_eq + (λ − λ_eq) e^(−(a + bγ̇)dt), λ_eq = a/(a + bγ̇).
+
+    ``a`` the build-up rate [1/s], ``b`` the break-down coefficient [-]; λ stays in [0, 1] when it starts there
+    (a convex combination of λ and λ_eq ∈ [0, 1]); the sign of γ̇ is ignored."""
+    r = a + b * abs(shear_rate)
+    if r <= 0.0:
+        return lam
+    leq = a / r
+    return leq + (lam - leq) * math.exp(-r * dt)
 
 
 @numba.njit(cache=True, inline="always")
@@ -320,6 +335,9 @@ def law_eta(tab, base, k, gd, st, i):
                        tab[b + 6, k])
     if kind == KIND_CROSS:
         return cross_eta(gd, tab[b, k], tab[b + 1, k], tab[b + 2, k], tab[b + 3, k])
+    if kind == KIND_MOORE:
+        # η = η∞ + cλ, λ the particle's structure parameter
+        return tab[b, k] + tab[b + 1, k] * st[i, int(tab[base + L_STATE, k])]
     return math.nan
 
 
@@ -343,8 +361,10 @@ def law_update_state(tab, base, ph, img, m, nph, gdot, st, dt):
         if img[i] != 0 or k == nph:
             continue
         kind = tab[base + L_KIND, k]
-        if kind == KIND_HBP:
-            continue
+        if kind == KIND_MOORE:
+            b = base + L_PAR
+            s = int(tab[base + L_STATE, k])
+            st[i, s] = moore_relax(st[i, s], gdot[i], tab[b + 2, k], tab[b + 3, k], dt)
 
 
 @numba.njit(cache=True)
@@ -536,6 +556,38 @@ class CrossKind(LawKind):
 CROSS = register(CrossKind())
 
 
+class MooreKind(LawKind):
+    """Moore (1959) thixotropy: η = η∞ + cλ with the structure parameter λ ∈ [0, 1] a per-particle state,
+    dλ/dt = a(1 − λ) − bλγ̇ (advanced exactly over each step at the step's shear rate, :func:`moore_relax`).
+    ``<law kind="moore" eta_inf=".." c=".." a=".." b=".." lambda0=".."/>`` (kinematic viscosities).
+
+    At a constant γ̇ from λ(0) = λ0: λ(t) = λ_eq + (λ0 − λ_eq)e^(−(a + bγ̇)t), τ(t) = (η∞ + cλ(t))γ̇."""
+
+    name = "moore"
+    code = KIND_MOORE
+    params = (Param("eta_inf", "m^2/s", "Pa s", None, "viscosity of the fully broken structure"),
+              Param("c", "m^2/s", "Pa s", None, "viscosity added by the full structure (lambda = 1)"),
+              Param("a", "1/s", None, None, "build-up rate"),
+              Param("b", "-", None, None, "break-down coefficient"),
+              Param("lambda0", "-", None, 1.0, "initial structure parameter"))
+    state = (("structure", "-", "Moore structure parameter lambda in [0, 1]"),)
+
+    def check(self, v, where):
+        ei, c, a, b, l0 = self.slots(v)
+        if not (ei > 0 and c >= 0 and a >= 0 and b >= 0 and 0 <= l0 <= 1 and math.isfinite(ei + c + a + b)):
+            raise NnsphError(f"{where}: law 'moore' needs eta_inf > 0, c >= 0, a >= 0, b >= 0 and 0 <= lambda0 <= 1 "
+                             f"(got eta_inf={ei}, c={c}, a={a}, b={b}, lambda0={l0})")
+
+    def nu_ref(self, v):
+        return v["eta_inf"] + v["c"] * v["lambda0"]
+
+    def initial_state(self, v):
+        return [v["lambda0"]]
+
+
+MOORE = register(MooreKind())
+
+
 def law_attributes() -> tuple[str, ...]:
     """Every attribute a ``<law kind=...>`` element may carry (the schema's list: ``kind`` + all parameters)."""
     names = ["kind"]
@@ -618,7 +670,7 @@ class PhaseLaw:
     def eta_np(self, shear_rate, state=None) -> np.ndarray:
         """η(γ̇) through :func:`law_eta` over an array (``state``: (n, nstate) per-particle state, if any)."""
         g = np.ascontiguousarray(np.asarray(shear_rate, dtype=np.float64).ravel())
-        st = NO_STATE if state is None else np.ascontiguousarray(np.asarray(state, np.float64).reshape(g.size, -1))
+        st = self._state(g.size, state)
         out = _law_eta_array(self._table(), g, st, np.empty_like(g))
         return out.reshape(np.shape(shear_rate))
 
@@ -629,9 +681,17 @@ class PhaseLaw:
         with np.errstate(invalid="ignore"):
             return np.where(a == 0.0, 0.0, self.eta_np(a, state) * g)
 
+    def _state(self, n: int, state) -> np.ndarray:
+        """(n, nstate) state rows for the NumPy helpers: ``state``, or the initial state when None."""
+        if state is None:
+            if not self.state:
+                return NO_STATE
+            state = np.tile(self.initial_state(), (n, 1))
+        return np.ascontiguousarray(np.asarray(state, np.float64).reshape(n, -1))
+
     def yielded_np(self, shear_rate, state=None) -> np.ndarray:
         g = np.ascontiguousarray(np.asarray(shear_rate, dtype=np.float64).ravel())
-        st = NO_STATE if state is None else np.ascontiguousarray(np.asarray(state, np.float64).reshape(g.size, -1))
+        st = self._state(g.size, state)
         out = _law_yielded_array(self._table(), g, st, np.empty(g.shape, np.bool_))
         return out.reshape(np.shape(shear_rate))
 
