@@ -289,8 +289,35 @@ LAW_PARAMS = 8
 LAW_ROWS = L_PAR + LAW_PARAMS
 #: kind codes (the branch of :func:`law_eta`)
 KIND_HBP = 0
+KIND_CROSS = 1
+KIND_MOORE = 2
 #: a (1, 1) state array for callers whose laws carry no state (a frozen constant inside the kernels)
 NO_STATE = np.zeros((1, 1))
+
+
+@numba.njit(cache=True)
+def cross_eta(shear_rate: float, eta0: float, eta_inf: float, lam: float, m: float) -> float:
+    """Cross (1965, J. Colloid Sci. 20:417) apparent viscosity η = η∞ + (η0 − η∞)/(1 + (λγ̇)^m) [same units as η0].
+
+    ``eta0`` / ``eta_inf`` the zero- and infinite-shear viscosities (kinematic, m²/s), ``lam`` the time constant λ
+    [s], ``m`` > 0 the rate exponent; the sign of γ̇ is ignored. η(0) = η0, η(∞) = η∞ (m = 1: the Cross law with
+    a closed-form inverse, :class:`CrossKind`)."""
+    x = lam * abs(shear_rate)
+    return eta_inf + (eta0 - eta_inf) / (1.0 + x ** m)
+
+
+@numba.njit(cache=True)
+def moore_relax(lam: float, shear_rate: float, a: float, b: float, dt: float) -> float:
+    """The exact step of Moore's (1959, Trans. Br. Ceram. Soc. 58:470) structure equation dλ/dt = a(1 − λ) − bλγ̇
+    over ``dt`` at a constant shear rate: λ ← λ_eq + (λ − λ_eq) e^(−(a + bγ̇)dt), λ_eq = a/(a + bγ̇).
+
+    ``a`` the build-up rate [1/s], ``b`` the break-down coefficient [-]; λ stays in [0, 1] when it starts there
+    (a convex combination of λ and λ_eq ∈ [0, 1]); the sign of γ̇ is ignored."""
+    r = a + b * abs(shear_rate)
+    if r <= 0.0:
+        return lam
+    leq = a / r
+    return leq + (lam - leq) * math.exp(-r * dt)
 
 
 @numba.njit(cache=True, inline="always")
@@ -306,6 +333,11 @@ def law_eta(tab, base, k, gd, st, i):
     if kind == KIND_HBP:
         return eta_app(gd, tab[b, k], tab[b + 1, k], tab[b + 2, k], tab[b + 3, k], tab[b + 4, k], tab[b + 5, k],
                        tab[b + 6, k])
+    if kind == KIND_CROSS:
+        return cross_eta(gd, tab[b, k], tab[b + 1, k], tab[b + 2, k], tab[b + 3, k])
+    if kind == KIND_MOORE:
+        # η = η∞ + cλ, λ the particle's structure parameter
+        return tab[b, k] + tab[b + 1, k] * st[i, int(tab[base + L_STATE, k])]
     return math.nan
 
 
@@ -329,8 +361,10 @@ def law_update_state(tab, base, ph, img, m, nph, gdot, st, dt):
         if img[i] != 0 or k == nph:
             continue
         kind = tab[base + L_KIND, k]
-        if kind == KIND_HBP:
-            continue
+        if kind == KIND_MOORE:
+            b = base + L_PAR
+            s = int(tab[base + L_STATE, k])
+            st[i, s] = moore_relax(st[i, s], gdot[i], tab[b + 2, k], tab[b + 3, k], dt)
 
 
 @numba.njit(cache=True)
@@ -480,6 +514,80 @@ def register(kind: LawKind) -> LawKind:
 HBP = register(HBPKind())
 
 
+class CrossKind(LawKind):
+    """Cross (1965) shear thinning, :func:`cross_eta`: ``<law kind="cross" eta0=".." eta_inf=".." lambda=".."
+    m=".."/>`` (kinematic viscosities). The stress τ = ηγ̇ is strictly increasing (a well-posed steady flow) iff
+    η∞ ≥ (η0 − η∞)(m − 1)²/(4m): always for m ≤ 1, checked for m > 1.
+
+    For m = 1 the steady shear rate at stress τ solves η∞λγ̇² + (η0 − τλ)γ̇ − τ = 0 (:meth:`shear_rate_m1`)."""
+
+    name = "cross"
+    code = KIND_CROSS
+    params = (Param("eta0", "m^2/s", "Pa s", None, "zero-shear viscosity"),
+              Param("eta_inf", "m^2/s", "Pa s", 0.0, "infinite-shear viscosity"),
+              Param("lambda", "s", None, None, "time constant"),
+              Param("m", "-", None, 1.0, "rate exponent"))
+
+    def check(self, v, where):
+        e0, ei, lam, m = self.slots(v)
+        if not (e0 > 0 and ei >= 0 and lam >= 0 and m > 0 and math.isfinite(e0 + ei + lam + m)):
+            raise NnsphError(f"{where}: law 'cross' needs eta0 > 0, eta_inf >= 0, lambda >= 0, m > 0 (got eta0={e0}, "
+                             f"eta_inf={ei}, lambda={lam}, m={m})")
+        if ei > e0:
+            raise NnsphError(f"{where}: law 'cross': eta_inf={ei} > eta0={e0} (the Cross law is shear thinning)")
+        if m > 1 and ei < (e0 - ei) * (m - 1) ** 2 / (4 * m):
+            raise NnsphError(f"{where}: law 'cross' with m={m} > 1 needs eta_inf >= (eta0 - eta_inf)(m-1)^2/(4m) = "
+                             f"{(e0 - ei) * (m - 1) ** 2 / (4 * m):g} for a stress increasing with the shear rate")
+
+    def nu_ref(self, v):
+        return v["eta0"]
+
+    @staticmethod
+    def shear_rate_m1(tau, eta0, eta_inf, lam):
+        """γ̇(τ) of the m = 1 law: [(τλ − η0) + sqrt((η0 − τλ)² + 4η∞λτ)]/(2η∞λ), τ ≥ 0 (η∞λ > 0)."""
+        tau = np.asarray(tau, dtype=float)
+        a = tau * lam - eta0
+        d = np.sqrt(a * a + 4.0 * eta_inf * lam * tau)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # the conjugate form 2τ/(d − a) where a < 0 (no cancellation at low stress)
+            return np.where(a >= 0, (a + d) / (2.0 * eta_inf * lam), 2.0 * tau / (d - a))
+
+
+CROSS = register(CrossKind())
+
+
+class MooreKind(LawKind):
+    """Moore (1959) thixotropy: η = η∞ + cλ with the structure parameter λ ∈ [0, 1] a per-particle state,
+    dλ/dt = a(1 − λ) − bλγ̇ (advanced exactly over each step at the step's shear rate, :func:`moore_relax`).
+    ``<law kind="moore" eta_inf=".." c=".." a=".." b=".." lambda0=".."/>`` (kinematic viscosities).
+
+    At a constant γ̇ from λ(0) = λ0: λ(t) = λ_eq + (λ0 − λ_eq)e^(−(a + bγ̇)t), τ(t) = (η∞ + cλ(t))γ̇."""
+
+    name = "moore"
+    code = KIND_MOORE
+    params = (Param("eta_inf", "m^2/s", "Pa s", None, "viscosity of the fully broken structure"),
+              Param("c", "m^2/s", "Pa s", None, "viscosity added by the full structure (lambda = 1)"),
+              Param("a", "1/s", None, None, "build-up rate"),
+              Param("b", "-", None, None, "break-down coefficient"),
+              Param("lambda0", "-", None, 1.0, "initial structure parameter"))
+    state = (("structure", "-", "Moore structure parameter lambda in [0, 1]"),)
+
+    def check(self, v, where):
+        ei, c, a, b, l0 = self.slots(v)
+        if not (ei > 0 and c >= 0 and a >= 0 and b >= 0 and 0 <= l0 <= 1 and math.isfinite(ei + c + a + b)):
+            raise NnsphError(f"{where}: law 'moore' needs eta_inf > 0, c >= 0, a >= 0, b >= 0 and 0 <= lambda0 <= 1 "
+                             f"(got eta_inf={ei}, c={c}, a={a}, b={b}, lambda0={l0})")
+
+    def nu_ref(self, v):
+        return v["eta_inf"] + v["c"] * v["lambda0"]
+
+    def initial_state(self, v):
+        return [v["lambda0"]]
+
+
+MOORE = register(MooreKind())
+
+
 def law_attributes() -> tuple[str, ...]:
     """Every attribute a ``<law kind=...>`` element may carry (the schema's list: ``kind`` + all parameters)."""
     names = ["kind"]
@@ -562,7 +670,7 @@ class PhaseLaw:
     def eta_np(self, shear_rate, state=None) -> np.ndarray:
         """η(γ̇) through :func:`law_eta` over an array (``state``: (n, nstate) per-particle state, if any)."""
         g = np.ascontiguousarray(np.asarray(shear_rate, dtype=np.float64).ravel())
-        st = NO_STATE if state is None else np.ascontiguousarray(np.asarray(state, np.float64).reshape(g.size, -1))
+        st = self._state(g.size, state)
         out = _law_eta_array(self._table(), g, st, np.empty_like(g))
         return out.reshape(np.shape(shear_rate))
 
@@ -573,9 +681,17 @@ class PhaseLaw:
         with np.errstate(invalid="ignore"):
             return np.where(a == 0.0, 0.0, self.eta_np(a, state) * g)
 
+    def _state(self, n: int, state) -> np.ndarray:
+        """(n, nstate) state rows for the NumPy helpers: ``state``, or the initial state when None."""
+        if state is None:
+            if not self.state:
+                return NO_STATE
+            state = np.tile(self.initial_state(), (n, 1))
+        return np.ascontiguousarray(np.asarray(state, np.float64).reshape(n, -1))
+
     def yielded_np(self, shear_rate, state=None) -> np.ndarray:
         g = np.ascontiguousarray(np.asarray(shear_rate, dtype=np.float64).ravel())
-        st = NO_STATE if state is None else np.ascontiguousarray(np.asarray(state, np.float64).reshape(g.size, -1))
+        st = self._state(g.size, state)
         out = _law_yielded_array(self._table(), g, st, np.empty(g.shape, np.bool_))
         return out.reshape(np.shape(shear_rate))
 
