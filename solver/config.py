@@ -136,8 +136,10 @@ def _err(case: Case, key: str, msg: str) -> CaseError:
 
 def resolve_options(case: Case) -> Options:
     """Check the case's parameters and return the :class:`Options` of the run (CaseError on bad input)."""
+    from .modules import check_modules
+    module_warnings = check_modules(case)      # the DualSPHysics modules nnsolve lacks: refused here, once
     p = case.param
-    warnings: list[str] = []
+    warnings: list[str] = list(module_warnings)
 
     # every value given: finite, in its range / choices (the values of Run.xml were checked when it was read,
     # command-line overrides given as numbers were not)
@@ -167,8 +169,12 @@ def resolve_options(case: Case) -> Options:
     rt = p("RheologyTreatment")
     vt = p("ViscoTreatment")
     if vt == VISC_STRESS and rt != 2:
-        raise _err(case, "ViscoTreatment", "value 3 (SPH stress divergence) needs RheologyTreatment=2 with "
-                                           "<nnphases>")
+        # DualSPHysics v5.4: 3 is "Laminar" (Morris, without SPS); v5.0 NN: 3 is the stress operator of
+        # <nnphases>. A case without RheologyTreatment=2 is a v5.4 case: read as laminar, said in the log.
+        vt = VISC_MORRIS
+        warnings.append("ViscoTreatment=3 without RheologyTreatment=2 is DualSPHysics v5.4's laminar viscosity: "
+                        "run with the laminar (Morris) operator; with RheologyTreatment=2 it is v5.0 NN's SPH "
+                        "stress divergence")
     visco = p("Visco")
     if visco is None:
         if vt == VISC_ARTIFICIAL or rt == 1:

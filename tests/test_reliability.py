@@ -213,7 +213,7 @@ def test_lock_refuses_a_second_nnsolve_and_takes_over_a_stale_one(tmp_path):
     (["--tmax", "-1"], "must be > 0"), (["--set", "DtFixed=inf"], "not a finite number"),
     (["--set", "Visco=inf"], "Visco"), (["--threads", "0"], "--threads 0"), (["--nsteps", "-1"], "--nsteps -1"),
     (["--set", "PartsOutMax=-1"], "between 0 and 1"), (["--set", "Boundary=2"], "mDBC"),
-    (["--set", "VerletSteps=0"], ">= 1"), (["--shift-tfs", "-1"], "ShiftTFS"),
+    (["--set", "VerletSteps=-1"], ">= 0"), (["--shift-tfs", "-1"], "ShiftTFS"),
 ])
 def test_numbers_refused_where_they_enter(tmp_path, args, text):
     base = _tank(tmp_path)
@@ -239,8 +239,13 @@ def test_gencase_parameter_checks_and_memory_refusal(tmp_path, monkeypatch):
     bad.write_text(src.replace('<parameter key="Boundary" value="1"', '<parameter key="Boundary" value="2"')
                    if 'key="Boundary"' in src else
                    src.replace("<parameters>", '<parameters><parameter key="Boundary" value="2" />', 1))
-    _one_line_error(CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"]),
-                    "mDBC", "Bad_Def.xml:")
+    # a DualSPHysics value nnsolve cannot run: gencase writes the case (a warning naming the line), nnsolve refuses
+    g = CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"])
+    assert g.exit_code == 0 and "Bad_Def.xml:" in g.output and "mDBC" in g.output, g.output
+    _one_line_error(CliRunner().invoke(nnsolve_main, [str(tmp_path / "o" / "b"), str(tmp_path / "o" / "r"),
+                                                      "--quiet"]), "mDBC")
+    import shutil
+    shutil.rmtree(tmp_path / "o")
     # a lattice far beyond any memory: refused at once, naming the count and the bytes
     _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "o" / "p"), "-q",
                                                       "--dp", "1e-300"]), "nodes")
@@ -277,7 +282,8 @@ def test_every_used_key_is_read_by_resolve_options(monkeypatch):
         opts = resolve_options(case)
         phase_table(case, opts, 1)
     used = {k for k, p in P.PARAMETERS.items() if p.read}
-    assert used - read - set(P.PERIODIC_KEYS) == set()
+    modules = {"FlowType"}          # read by solver/modules.py, which refuses FlowType=2 naming the module
+    assert used - read - set(P.PERIODIC_KEYS) - modules == set()
     for key in ("SlipMode", "MDBCCorrector", "FtPause"):
         assert P.PARAMETERS[key].status == "ignored"
 
