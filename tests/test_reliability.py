@@ -4,10 +4,15 @@ Each failure mode is provoked for real (or by a fault injected into the writer, 
 exit code 2 (128 + signal for a stop), one line naming the cause, nothing half-written, the earlier outputs intact,
 every Run.csv row present."""
 
+import contextlib
 import csv
 import errno
 import math
 import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -134,17 +139,57 @@ def test_file_as_dirout_and_missing_resume_dir(tmp_path):
                     f"{tmp_path / 'nonexistent'}: no such run directory")
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
-def test_read_only_dirout(tmp_path):
-    base = _tank(tmp_path)
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
+@contextlib.contextmanager
+def _tmpfs(path, *opts):
+    """A tmpfs mounted at ``path`` for the block (root only; the test is skipped where mount is not permitted)."""
+    path.mkdir(parents=True, exist_ok=True)
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", ",".join(("size=64m",) + opts), "tmpfs",
+                                            str(path)], capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
     try:
-        _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(ro / "run"), "--quiet"]),
-                        "permission denied")
+        yield path
     finally:
-        ro.chmod(0o755)
+        subprocess.run(["umount", str(path)], capture_output=True)
+
+
+def _remount_ro(path):
+    assert subprocess.run(["mount", "-o", "remount,ro", str(path)], capture_output=True).returncode == 0
+
+
+def test_read_only_dirout_of_nnsolve_and_gencase(tmp_path):
+    """A read-only file system (a tmpfs mounted ro: even root cannot write there) as nnsolve's DIROUT, as the
+    directory above it, and as gencase's output: exit 2, one line naming the path, nothing written."""
+    base = _tank(tmp_path)
+    with _tmpfs(tmp_path / "ro", "ro") as ro:
+        _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(ro / "run"), "--quiet"]),
+                        "read-only file system", str(ro / "run"))
+        _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(ro), "--quiet"]), "read-only file system",
+                        str(ro))
+        _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(ro / "g" / "p"), "-q", "--dp",
+                                                          "0.05"]), "read-only file system")
+        _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(ro / "p"), "-q", "--dp", "0.05"]),
+                        "read-only file system")
+        assert os.listdir(ro) == []
+
+
+def test_read_only_run_directory_of_nnpost(tmp_path):
+    """A finished run whose file system became read-only: nnpost vtk|compare|report|profile each stop in one line
+    naming the read-only file system (exit 2); the run's files are untouched; nnpost info still reads it."""
+    g = CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "p" / "p"), "--dp", "0.05", "-q"])
+    assert g.exit_code == 0, g.output
+    with _tmpfs(tmp_path / "ro") as ro:
+        d = ro / "run"
+        r = CliRunner().invoke(nnsolve_main, [str(tmp_path / "p" / "p"), str(d), "--nsteps", "20", "--quiet",
+                                              "--threads", "1"])
+        assert r.exit_code == 0, r.output
+        before = sorted(str(p.relative_to(d)) for p in d.rglob("*"))
+        _remount_ro(ro)
+        for args in (["vtk"], ["compare", "--analytic", "layers"], ["report"], ["profile"]):
+            _one_line_error(CliRunner().invoke(nnpost_main, args + [str(d)]), "read-only file system",
+                            str(d / {"vtk": "vtk", "compare": "compare", "report": "report",
+                                     "profile": "profiles"}[args[0]]))
+        assert sorted(str(p.relative_to(d)) for p in d.rglob("*")) == before
+        assert CliRunner().invoke(nnpost_main, ["info", str(d)]).exit_code == 0
 
 
 def test_os_errors_of_nnpost_and_gencase_are_one_line(tmp_path, monkeypatch):
@@ -320,3 +365,61 @@ def test_disk_full_on_a_real_small_tmpfs(tmp_path):
         assert len(parts) > 2 and _csv_parts(full / "run") in (parts, parts[:-1])
     finally:
         subprocess.run(["umount", str(full)], capture_output=True)
+
+
+# --------------------------------------------------------------------------------- kill -9 at the worst moment
+def _kill_in_the_csv_window(cmd, dirout, min_part, timeout=120.0):
+    """Run ``cmd`` (an nnsolve) and SIGKILL it as soon as Part ``min_part`` or a later one has been renamed into
+    data/ and the temporary file of the Run.csv that follows it appears: the moment between a Part's rename and the
+    rename of its Run.csv. Returns the newest Part number seen (None when the run ended first)."""
+    data = Path(dirout) / "data"
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    try:
+        while proc.poll() is None and time.monotonic() - t0 < timeout:
+            parts = [int(n[5:9]) for n in (os.listdir(data) if data.is_dir() else ()) if
+                     n.startswith("Part_") and n.endswith(".npz")]
+            if parts and max(parts) >= min_part and any(n.startswith(".Run.csv.") for n in os.listdir(dirout)):
+                proc.send_signal(signal.SIGKILL)
+                proc.wait()
+                return max(parts)
+            time.sleep(0.0005)
+        return None
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_kill_9_between_a_parts_rename_and_its_csv_row(tmp_path):
+    """A real kill -9 of nnsolve (a subprocess) in the window between a Part's rename and the Run.csv update, up to
+    three times in one run (at least two must land there: the newest Part's row missing from Run.csv right after
+    the kill, where the issue says the row was lost for good), --resume restores it from the Part's meta, removes the temporary files, and the finished run
+    has every Part, each with its row, and the same final Part as a run never killed (same thread count)."""
+    base = _tank(tmp_path, TimeMax=0.04, TimeOut=0.002)
+    nnsolve = str(Path(sys.executable).parent / "nnsolve")
+    ref = tmp_path / "ref"
+    assert subprocess.run([nnsolve, str(base), str(ref), "--quiet", "--threads", "1"]).returncode == 0
+    d = tmp_path / "run"
+    cmd = [nnsolve, str(base), str(d), "--quiet", "--threads", "1"]
+    landed, kills, k = 0, 0, 2
+    while landed < 3 and k <= 17:                 # a kill may come just after the CSV's rename: try again later on
+        seen = _kill_in_the_csv_window(cmd, d, k)
+        assert seen is not None, "the run finished before the kill"
+        kills += 1
+        rows = _csv_parts(d) if (d / "Run.csv").is_file() else []
+        parts = [int(p.stem[5:]) for p in list_parts(d / "data")]
+        landed += parts[-1] not in rows           # the newest Part has no row yet: the kill hit the window
+        assert set(rows) <= set(parts)
+        cmd = [nnsolve, "--resume", str(d), "--quiet"]
+        k = seen + 3
+    assert landed >= 2, f"only {landed} of {kills} kills landed between a Part's rename and its Run.csv row"
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    log = (d / "Run.log").read_text()
+    assert "recovered from the Parts" in log and "temporary file" in log
+    parts = _all_readable(d)
+    assert parts == list(range(21)) and _csv_parts(d) == parts
+    a, b = read_snapshot(d / "data" / "Part_0020.npz"), read_snapshot(ref / "data" / "Part_0020.npz")
+    for key in b.arrays:
+        assert np.array_equal(a.arrays[key], b.arrays[key]), key
