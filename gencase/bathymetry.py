@@ -22,6 +22,7 @@ template, not verified against GenCase's own output.] ``savepoints``/``savegrid`
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +48,8 @@ def read_points(path: Path) -> np.ndarray:
             raise GeometryError(f"{path.name}:{k}: not three numbers: '{line[:40]}'") from None
         if len(vals) < 3:
             raise GeometryError(f"{path.name}:{k}: needs x y z, got {len(vals)} values")
+        if not all(math.isfinite(v) for v in vals[:3]):
+            raise GeometryError(f"{path.name}:{k}: x y z must be finite numbers, got '{line[:40]}'")
         rows.append(vals[:3])
     if len(rows) < 3:
         raise GeometryError(f"bathymetry file '{path.name}' has fewer than 3 points")

@@ -191,6 +191,7 @@ def read_constantsdef(rd: _Reader, cd_el) -> K.ConstantsDef:
     def auto_value(el, strict=True):
         """None for auto (auto="true", or no value given), else the value (> 0, or >= 0 when not strict)."""
         if rd.flag(el, "auto", default=el.get("value") is None):
+            rd.num(el, "value", default=None)       # unused, but a number given must still be a finite one
             return None
         return rd.num(el, "value", minimum=0.0, strict_min=strict)
 

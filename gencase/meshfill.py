@@ -25,16 +25,25 @@ _CHUNK = 2_000_000          # candidate (triangle, node) pairs evaluated at once
 
 
 def load_mesh(path: Path):
-    """Read an STL/PLY (any format trimesh reads) as one triangle mesh; GeometryError names the file."""
-    import trimesh
-
+    """Read an STL/PLY (any format trimesh reads) as one triangle mesh; GeometryError names the file (and the first
+    vertex that is not a finite number)."""
     path = Path(path)
     if not path.is_file():
         raise GeometryError(f"mesh file '{path}' not found")
-    if path.suffix.lower() in (".vtk", ".vtp", ".vtu"):
-        return _load_vtk(path)
+    mesh = _load_vtk(path) if path.suffix.lower() in (".vtk", ".vtp", ".vtu") else _load_trimesh(path)
+    bad = np.flatnonzero(~np.isfinite(np.asarray(mesh.vertices, dtype=np.float64)).all(axis=1))
+    if len(bad):
+        raise GeometryError(f"mesh file '{path.name}': {len(bad)} vertices are not finite numbers (the first: "
+                            f"{tuple(float(v) for v in mesh.vertices[bad[0]])})")
+    mesh.process()          # merge duplicate vertices (trimesh's default on loading), once the vertices are checked
+    return mesh
+
+
+def _load_trimesh(path: Path):
+    import trimesh
+
     try:
-        mesh = trimesh.load(str(path), force="mesh")
+        mesh = trimesh.load(str(path), force="mesh", process=False)    # processing would drop NaN vertices
     except Exception as exc:                     # trimesh raises many kinds for a corrupt file
         raise GeometryError(f"cannot read mesh file '{path.name}': {exc}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
@@ -56,7 +65,7 @@ def _load_vtk(path: Path):
     faces = np.asarray(surf.faces).reshape(-1, 4)[:, 1:] if surf.n_cells else np.zeros((0, 3), dtype=np.int64)
     if len(faces) == 0:
         raise GeometryError(f"VTK file '{path.name}' holds no polygons")
-    return trimesh.Trimesh(vertices=np.asarray(surf.points, dtype=np.float64), faces=faces, process=True)
+    return trimesh.Trimesh(vertices=np.asarray(surf.points, dtype=np.float64), faces=faces, process=False)
 
 
 def _ragged(counts: np.ndarray):

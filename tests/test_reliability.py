@@ -367,6 +367,107 @@ def test_disk_full_on_a_real_small_tmpfs(tmp_path):
         subprocess.run(["umount", str(full)], capture_output=True)
 
 
+# ------------------------------------------------------------------------- every number of a _Def.xml, mesh, points
+_LABELS = ("comment", "units_comment", "cmt", "unit_comment", "key", "name", "objname", "value0")
+
+
+def _numeric_attributes(text):
+    """(line number, start, end) of the value of every attribute of a _Def.xml that holds a number (labels and
+    comments aside), found in the raw text (a DualSPHysics file need not be well-formed XML: ``<!----x---->``)."""
+    import re
+    out = []
+    for n, line in enumerate(text.splitlines(keepends=True), 1):
+        if "<!--" in line or line.lstrip().startswith("<?xml"):
+            continue
+        for m in re.finditer(r'\b([A-Za-z_]\w*)\s*=\s*"([^"]*)"', line):
+            if m.group(1) in _LABELS:
+                continue
+            try:
+                float(m.group(2))
+            except ValueError:
+                continue
+            out.append((n, m.start(2), m.end(2), m.group(1)))
+    return out
+
+
+@pytest.mark.parametrize("case", ["CasePoiseuille", "CaseBinghamSlumpCoarse"])
+def test_every_numeric_def_attribute_is_checked_where_it_enters(tmp_path, case):
+    """Each numeric attribute of a real _Def.xml set to nan, then to -inf (one at a time): gencase refuses the case
+    in one located line (the file and the line of that element), before writing anything."""
+    from gencase.casedef import generate
+    lines = (ROOT / "cases" / case / f"{case}_Def.xml").read_text().splitlines(keepends=True)
+    sites = _numeric_attributes("".join(lines))
+    assert len(sites) > 20
+    bad = tmp_path / f"{case}_Def.xml"
+    unchecked = []
+    for n, i, j, attr in sites:
+        for val in ("nan", "-inf"):
+            bad.write_text("".join(lines[:n - 1] + [lines[n - 1][:i] + val + lines[n - 1][j:]] + lines[n:]))
+            dp = None if 'dp="' in lines[n - 1] and attr == "dp" else 0.05
+            try:
+                generate(bad, dp=dp)
+                unchecked.append(f"line {n} {attr}={val} accepted: {lines[n - 1].strip()[:70]}")
+            except CaseError as exc:
+                if not str(exc).startswith(f"{bad}:{n}:") or "\n" in str(exc):
+                    unchecked.append(f"line {n} {attr}={val}: {exc}")
+    assert not unchecked, "\n".join(unchecked)
+    n, i, j, attr = sites[0]
+    bad.write_text("".join(lines[:n - 1] + [lines[n - 1][:i] + "nan" + lines[n - 1][j:]] + lines[n:]))
+    _one_line_error(CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"]), f"{bad}:{n}:")
+    assert not (tmp_path / "o").exists()
+
+
+def test_gravity_1e5_stops_with_a_diagnosis(tmp_path):
+    """The issue's reproduction: <gravity x="100000"> throws all the fluid out; the run used to write boundary-only
+    Parts and exit 0. It stops (exit 2) saying which particles were lost, when and why; every Part has its row."""
+    bad = tmp_path / "G_Def.xml"
+    bad.write_text(POISEUILLE_DEF.read_text().replace('<gravity x="0.1"', '<gravity x="100000"'))
+    assert '<gravity x="100000"' in bad.read_text()
+    g = CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "p" / "p"), "--dp", "0.05", "-q"])
+    assert g.exit_code == 0, g.output
+    r = CliRunner().invoke(nnsolve_main, [str(tmp_path / "p" / "p"), str(tmp_path / "d"), "--tmax", "2", "--tout",
+                                          "0.01", "--quiet", "--threads", "1"])
+    _one_line_error(r, "fluid particles excluded by t=", "the first, idp=")
+    parts = _all_readable(tmp_path / "d")
+    assert _csv_parts(tmp_path / "d") == parts
+    assert read_snapshot(list_parts(tmp_path / "d" / "data")[-1]).meta["reason"] == "parts-out"
+
+
+def _box_mesh_with(tmp_path, name, value):
+    import trimesh
+    m = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    v = np.array(m.vertices)
+    v[3, 1] = value
+    path = tmp_path / name
+    trimesh.Trimesh(vertices=v, faces=m.faces, process=False).export(str(path))
+    return path
+
+
+@pytest.mark.parametrize("name, value", [("bad.stl", np.nan), ("bad.ply", np.inf), ("bad.stl", -np.inf)])
+def test_nonfinite_mesh_vertices_are_refused(tmp_path, name, value):
+    from gencase.meshfill import load_mesh
+    from gencase.shapes import GeometryError
+    path = _box_mesh_with(tmp_path, name, value)
+    with pytest.raises(GeometryError, match=f"mesh file '{name}': [0-9]+ vertices are not finite numbers"):
+        load_mesh(path)
+    good = _box_mesh_with(tmp_path, "good" + name[3:], 0.1)
+    assert np.isfinite(load_mesh(good).vertices).all()
+
+
+def test_nonfinite_points_file_is_refused(tmp_path):
+    from gencase.bathymetry import read_points
+    from gencase.shapes import GeometryError
+    f = tmp_path / "pts.xyz"
+    f.write_text("0 0 0\n1 0 0\n# a comment\n0 1 nan\n")
+    with pytest.raises(GeometryError, match=r"pts.xyz:4: x y z must be finite numbers"):
+        read_points(f)
+    f.write_text("0 0 0\n1 0 0\n0 1 1e400\n")
+    with pytest.raises(GeometryError, match=r"pts.xyz:3:"):
+        read_points(f)
+    f.write_text("0 0 0\n1 0 0\n0 1 2\n")
+    assert read_points(f).shape == (3, 3)
+
+
 # --------------------------------------------------------------------------------- kill -9 at the worst moment
 def _kill_in_the_csv_window(cmd, dirout, min_part, timeout=120.0):
     """Run ``cmd`` (an nnsolve) and SIGKILL it as soon as Part ``min_part`` or a later one has been renamed into
