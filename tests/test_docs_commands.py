@@ -4,8 +4,9 @@ The commands of one file run in order in a scratch directory (``cases`` linked t
 without changing what they say: gencase gets ``--dp`` at 2x the case's own dp, nnsolve ``--nsteps 10 --threads 1
 --quiet`` (the options as written still parse, the case still resolves, the outputs are still made), and an nnpost
 ``--part N`` beyond the shortened run's parts reads its last Part. A line with a
-placeholder (DIROUT, OUT/CASE, [...]) or an example of an error message is not a command and is skipped. The slow
-files (every docs/*.md: more cases, 3D ones) are marked ``slow`` (`pytest -m slow tests/test_docs_commands.py`)."""
+placeholder (DIROUT, OUT/CASE, [...]) or an example of an error message is not a command and is skipped. The case
+READMEs (cases/*/README.md) are included. The slow files (every docs/*.md and every case README but CasePoiseuille's:
+more cases, 3D ones) are marked ``slow`` (`pytest -m slow tests/test_docs_commands.py`)."""
 
 import re
 import shlex
@@ -18,8 +19,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 PROGRAMS = ("gencase", "nnsolve", "nnpost")
-DOCS = ["README.md"] + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))
-FAST = {"README.md"}
+DOCS = (["README.md"] + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))
+        + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "cases").glob("*/README.md")))
+FAST = {"README.md", "cases/CasePoiseuille/README.md"}
 
 
 def commands(doc: str) -> list[str]:
