@@ -439,7 +439,8 @@ def _box_mesh_with(tmp_path, name, value):
     v = np.array(m.vertices)
     v[3, 1] = value
     path = tmp_path / name
-    trimesh.Trimesh(vertices=v, faces=m.faces, process=False).export(str(path))
+    with np.errstate(invalid="ignore"):          # the exporter's face normals of a NaN vertex
+        trimesh.Trimesh(vertices=v, faces=m.faces, process=False).export(str(path))
     return path
 
 
@@ -495,8 +496,9 @@ def _kill_in_the_csv_window(cmd, dirout, min_part, timeout=120.0):
 def test_kill_9_between_a_parts_rename_and_its_csv_row(tmp_path):
     """A real kill -9 of nnsolve (a subprocess) in the window between a Part's rename and the Run.csv update, up to
     three times in one run (at least two must land there: the newest Part's row missing from Run.csv right after
-    the kill, where the issue says the row was lost for good), --resume restores it from the Part's meta, removes the temporary files, and the finished run
-    has every Part, each with its row, and the same final Part as a run never killed (same thread count)."""
+    the kill, where the issue says the row was lost for good), --resume restores it from the Part's meta, removes
+    the temporary files, and the finished run has every Part, each with its row, and the same final Part as a run
+    never killed (same thread count)."""
     base = _tank(tmp_path, TimeMax=0.04, TimeOut=0.002)
     nnsolve = str(Path(sys.executable).parent / "nnsolve")
     ref = tmp_path / "ref"
