@@ -1,10 +1,10 @@
 """Every gencase / nnsolve / nnpost command that README.md and docs/*.md show in a shell block runs as written.
 
 The commands of one file run in order in a scratch directory (``cases`` linked to the repository's), made small
-without changing what they say: gencase gets ``--dp`` at 2x the case's own dp, nnsolve ``--nsteps 10 --threads 1
---quiet`` (the options as written still parse, the case still resolves, the outputs are still made), and an nnpost
-``--part N`` beyond the shortened run's parts reads its last Part. A line with a
-placeholder (DIROUT, OUT/CASE, [...]) or an example of an error message is not a command and is skipped. The case
+without changing what they say: gencase gets ``--dp`` at 2x the case's own dp (``DP_FACTOR``: another factor),
+nnsolve ``--nsteps 10 --threads 1 --quiet`` (the options as written still parse, the case still resolves, the
+outputs are still made), and an nnpost ``--part N`` beyond the shortened run's parts reads its last Part. A line with
+a placeholder (DIROUT, OUT/CASE, [...]) or an example of an error message is not a command and is skipped. The case
 READMEs (cases/*/README.md) are included. The slow files (every docs/*.md and every case README but CasePoiseuille's:
 more cases, 3D ones) are marked ``slow`` (`pytest -m slow tests/test_docs_commands.py`)."""
 
@@ -22,6 +22,9 @@ PROGRAMS = ("gencase", "nnsolve", "nnpost")
 DOCS = (["README.md"] + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))
         + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "cases").glob("*/README.md")))
 FAST = {"README.md", "cases/CasePoiseuille/README.md"}
+#: a gencase dp factor other than 2 where the case needs it: CaseImpellersNN's fillbox of phase 0 selects no lattice
+#: node at 1.5 and 2 times its dp (gencase then refuses the phase with no particles, as it should)
+DP_FACTOR = {"cases/CaseImpellersNN/README.md": 1.25}
 
 
 def commands(doc: str) -> list[str]:
@@ -38,12 +41,12 @@ def commands(doc: str) -> list[str]:
     return out
 
 
-def _small(args: list[str]) -> list[str]:
+def _small(args: list[str], doc: str) -> list[str]:
     if args[0] == "gencase" and "--dp" not in args:
         path = Path(args[1])
         xml = ROOT / (str(path) if path.suffix == ".xml" else str(path) + ".xml")
         dp = float(re.search(r'<definition\s+dp="([^"]+)"', xml.read_text()).group(1))
-        args = args + ["--dp", repr(2 * dp)]
+        args = args + ["--dp", repr(DP_FACTOR.get(doc, 2.0) * dp)]
     if args[0] == "nnsolve":
         args = args + ["--nsteps", "10", "--threads", "1", "--quiet"]
     return args
@@ -73,8 +76,8 @@ def test_doc_commands_run_as_written(doc, tmp_path):
             k = args.index("--part") + 1
             last = max(int(p.stem[5:]) for p in (tmp_path / out_dirs[0] / "data").glob("Part_*.npz"))
             args[k] = str(min(int(args[k]), last))
-        r = subprocess.run([str(BIN / args[0])] + _small(args)[1:], cwd=tmp_path, capture_output=True, text=True,
-                           timeout=600)
+        r = subprocess.run([str(BIN / args[0])] + _small(args, doc)[1:], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=600)
         assert r.returncode == 0, f"{doc}: `{line}` exit {r.returncode}: {r.stderr.strip()[-800:]}"
         made.update(out_dirs)
     assert made or doc not in FAST, f"{doc}: no command ran"
