@@ -150,8 +150,12 @@ def read_parameters(rd: _Reader, execution) -> tuple[dict, object]:
         key, raw = el.get("key"), el.get("value")
         if key in params:
             raise rd.error(el, f"duplicate parameter '{key}' (first given on line {lines[key].sourceline})")
-        val = P.convert(key, raw, rd.src, el.sourceline)   # type, finiteness, range, choices: the one table
+        # type, finiteness, range, choices: the one table; a DualSPHysics value nnsolve cannot run is written
+        # (with a warning) and refused by nnsolve at start-up
+        val = P.convert(key, raw, rd.src, el.sourceline, unsupported_ok=True)
         spec = P.PARAMETERS[key]
+        if spec.unsupported and val in spec.unsupported:
+            rd.warn(el, f"parameter '{key}': value {val} ({spec.unsupported[val]}); nnsolve will refuse this case")
         if spec.status == "ignored":
             rd.warn(el, f"parameter '{key}' is ignored by nnsph ({spec.text})")
         elif spec.status == "deprecated":
@@ -188,6 +192,7 @@ def read_constantsdef(rd: _Reader, cd_el) -> K.ConstantsDef:
     def auto_value(el, strict=True):
         """None for auto (auto="true", or no value given), else the value (> 0, or >= 0 when not strict)."""
         if rd.flag(el, "auto", default=el.get("value") is None):
+            rd.num(el, "value", default=None)       # unused, but a number given must still be a finite one
             return None
         return rd.num(el, "value", minimum=0.0, strict_min=strict)
 

@@ -3,9 +3,9 @@
 :func:`solver.config.resolve_options` (the values of a run).
 
 Each key has a type, a default (``None`` = no default / optional), a description, a status, and what values it
-admits: ``choices`` (allowed value → name, the names used in the log and in error messages) and ``range`` for a
-number (every number must also be finite). A value DualSPHysics accepts for a module nnsolve lacks (``Boundary=2``,
-mDBC) is a valid choice here, so that gencase generates the case; :mod:`solver.modules` refuses it at start-up:
+admits: ``choices`` (allowed value → name, the names used in the log and in error messages), ``unsupported``
+(values DualSPHysics accepts that nnsolve refuses, with the reason: gencase writes such a case with a warning,
+nnsolve refuses it at start-up), and ``range`` for a number (every number must also be finite):
 
 - ``">0"``, ``">=0"``, ``">=1"``: the bound; ``"[0,1]"``: a fraction; ``None``: any finite number.
 
@@ -39,6 +39,7 @@ class Param:
     status: str = "used"  # used | ignored | deprecated | nnsph
     range: str | None = None           # ">0" | ">=0" | ">=1" | "[0,1]" | None (any finite number)
     choices: dict | None = None        # allowed value -> name
+    unsupported: dict | None = None    # DualSPHysics values nnsolve refuses -> why
     words: dict | None = None          # command-line spellings -> value (e.g. --shifting nobound)
 
     @property
@@ -46,13 +47,20 @@ class Param:
         """True when nnsolve acts on the key (status ``used`` or ``nnsph``)."""
         return self.status in ("used", "nnsph")
 
-    def problem(self, val) -> str | None:
-        """Why ``val`` (already typed) is not an admissible value of this key, or None."""
+    def problem(self, val, unsupported_ok: bool = False) -> str | None:
+        """Why ``val`` (already typed) is not an admissible value of this key, or None. ``unsupported_ok``: a
+        DualSPHysics value nnsolve cannot run (``unsupported``) is admissible (gencase writes such cases; nnsolve
+        refuses them at start-up)."""
         if self.type in (int, float):
             if isinstance(val, bool) or not isinstance(val, (int, float)):
                 return f"value {val!r} is not {self.type.__name__}"
             if not math.isfinite(val):
                 return f"value {val} is not a finite number"
+            if self.unsupported and val in self.unsupported:
+                if unsupported_ok:
+                    return None
+                return f"value {_fmt(val)} ({self.unsupported[val]}) is not supported by nnsph; allowed: " \
+                       + self.allowed()
             if self.choices is not None and val not in self.choices:
                 return f"value {_fmt(val)} is not one of {self.allowed()}"
             bad = {">0": not val > 0, ">=0": not val >= 0, ">=1": not val >= 1,
@@ -92,20 +100,22 @@ _P = Param
 PARAMETERS: dict[str, Param] = {p.key: p for p in [
     _P("SavePosDouble", int, 0, "save positions in double precision (nnsph always does)", "ignored", choices=_OFF_ON),
     _P("PosDouble", int, 0, "deprecated name of SavePosDouble", "deprecated", choices=_OFF_ON),
-    _P("Boundary", int, 1, "boundary method (nnsolve refuses mDBC: solver/modules.py)",
-       choices={1: "DBC", 2: "mDBC"}),
-    _P("BoundaryMethod", int, 1, "DualSPHysics v4 name of Boundary (nnsolve refuses other values than 1: "
-                                 "solver/modules.py)", "deprecated", choices={1: "DBC", 2: "mDBC"}),
-    _P("FlowType", int, 1, "DualSPHysics liquid-gas multiphase (nnsolve refuses 2: solver/modules.py)",
-       choices={1: "single-phase", 2: "liquid-gas"}),
-    _P("MPCoefficient", float, 0.0, "DualSPHysics liquid-gas multiphase coefficient (with FlowType 2)", "ignored"),
+    _P("Boundary", int, 1, "boundary method", choices={1: "DBC"},
+       unsupported={2: "mDBC: not implemented in nnsolve"}),
+    _P("BoundaryMethod", int, 1, "DualSPHysics v4 name of Boundary (1:DBC; other values: solver/modules.py refuses)",
+       "deprecated"),
+    _P("FlowType", int, 1, "DualSPHysics liquid-gas multiphase 1:single-phase, 2:liquid-gas (solver/modules.py "
+                           "refuses 2)"),
+    _P("MPCoefficient", float, 0.0, "DualSPHysics liquid-gas multiphase coefficient (with FlowType 2, which "
+                                    "nnsolve refuses)", "ignored"),
     _P("SlipMode", int, 1, "mDBC slip mode (nnsolve has no mDBC)", "ignored",
        choices={1: "vel=0", 2: "no-slip", 3: "free-slip"}),
     _P("NoPenetration", int, 0, "mDBC no-penetration (v5.4)", "ignored", choices=_OFF_ON),
     _P("MDBCCorrector", int, 0, "mDBC in the Symplectic corrector (nnsolve has no mDBC)", "ignored", choices=_OFF_ON),
     _P("MDBCFastSingle", int, 1, "mDBC single-precision fast path", "ignored", choices=_OFF_ON),
     _P("StepAlgorithm", int, 1, "time integrator", choices={1: "Verlet", 2: "Symplectic"}),
-    _P("VerletSteps", int, 40, "Verlet: an Euler step every N steps (0: every step)", range=">=0"),
+    _P("VerletSteps", int, 40, "Verlet: an Euler step every N steps (0: every step, as in DualSPHysics)",
+       range=">=0"),
     _P("Kernel", int, 2, "kernel", choices={1: "cubic spline", 2: "Wendland C2"}),
     _P("ViscoTreatment", int, 1, "viscous operator",
        choices=VISCO_TREATMENTS),
@@ -182,7 +192,8 @@ PERIODIC_KEYS = ("XPeriodicIncY", "XPeriodicIncZ", "YPeriodicIncX", "YPeriodicIn
                  "ZPeriodicIncY", "XYPeriodic", "XZPeriodic", "YZPeriodic")
 
 
-def convert(key: str, raw: str, file: str | None = None, line: int | None = None, where: str | None = None):
+def convert(key: str, raw: str, file: str | None = None, line: int | None = None, where: str | None = None,
+            unsupported_ok: bool = False):
     """The typed and checked value of ``<parameter key=.. value=raw>`` (or of ``--set key=raw`` / a command-line
     option: ``where`` names it); :class:`CaseError` for an unknown key, a value of the wrong type, a non-finite
     number, a value outside the key's range or choices."""
@@ -203,13 +214,14 @@ def convert(key: str, raw: str, file: str | None = None, line: int | None = None
     except (TypeError, ValueError, OverflowError):
         raise CaseError(f"parameter '{key}': value '{raw}' is not {p.type.__name__}", file or where, line,
                         None if where else "parameter") from None
-    check(key, val, file, line, where)
+    check(key, val, file, line, where, unsupported_ok)
     return val
 
 
-def check(key: str, val, file: str | None = None, line: int | None = None, where: str | None = None) -> None:
+def check(key: str, val, file: str | None = None, line: int | None = None, where: str | None = None,
+          unsupported_ok: bool = False) -> None:
     """:class:`CaseError` (naming the file/line, or ``where``) when ``val`` is not admissible for ``key``."""
-    msg = PARAMETERS[key].problem(val)
+    msg = PARAMETERS[key].problem(val, unsupported_ok)
     if msg:
         raise CaseError(f"parameter '{key}': {msg}", file or where, line, None if where else "parameter")
 

@@ -57,8 +57,6 @@ def needed_modules(case: Case) -> list[tuple[str, str, int | None]]:
         for el in etree.fromstring(case.motion_xml).iter(*FILE_MOVEMENTS):
             out.append((el.tag, "motion read from a file", None))
             break
-    if case.parameters.get("Boundary", 1) != 1:
-        out.append(("parameter", "modified dynamic boundary conditions (mDBC, Boundary=2)", None))
     if case.parameters.get("FlowType", 1) != 1:
         out.append(("parameter", "liquid-gas multiphase flow (FlowType=2)", None))
     if case.parameters.get("BoundaryMethod", 1) != 1:

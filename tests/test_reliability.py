@@ -4,10 +4,15 @@ Each failure mode is provoked for real (or by a fault injected into the writer, 
 exit code 2 (128 + signal for a stop), one line naming the cause, nothing half-written, the earlier outputs intact,
 every Run.csv row present."""
 
+import contextlib
 import csv
 import errno
 import math
 import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -134,17 +139,57 @@ def test_file_as_dirout_and_missing_resume_dir(tmp_path):
                     f"{tmp_path / 'nonexistent'}: no such run directory")
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
-def test_read_only_dirout(tmp_path):
-    base = _tank(tmp_path)
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
+@contextlib.contextmanager
+def _tmpfs(path, *opts):
+    """A tmpfs mounted at ``path`` for the block (root only; the test is skipped where mount is not permitted)."""
+    path.mkdir(parents=True, exist_ok=True)
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", ",".join(("size=64m",) + opts), "tmpfs",
+                                            str(path)], capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
     try:
-        _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(ro / "run"), "--quiet"]),
-                        "permission denied")
+        yield path
     finally:
-        ro.chmod(0o755)
+        subprocess.run(["umount", str(path)], capture_output=True)
+
+
+def _remount_ro(path):
+    assert subprocess.run(["mount", "-o", "remount,ro", str(path)], capture_output=True).returncode == 0
+
+
+def test_read_only_dirout_of_nnsolve_and_gencase(tmp_path):
+    """A read-only file system (a tmpfs mounted ro: even root cannot write there) as nnsolve's DIROUT, as the
+    directory above it, and as gencase's output: exit 2, one line naming the path, nothing written."""
+    base = _tank(tmp_path)
+    with _tmpfs(tmp_path / "ro", "ro") as ro:
+        _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(ro / "run"), "--quiet"]),
+                        "read-only file system", str(ro / "run"))
+        _one_line_error(CliRunner().invoke(nnsolve_main, [str(base), str(ro), "--quiet"]), "read-only file system",
+                        str(ro))
+        _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(ro / "g" / "p"), "-q", "--dp",
+                                                          "0.05"]), "read-only file system")
+        _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(ro / "p"), "-q", "--dp", "0.05"]),
+                        "read-only file system")
+        assert os.listdir(ro) == []
+
+
+def test_read_only_run_directory_of_nnpost(tmp_path):
+    """A finished run whose file system became read-only: nnpost vtk|compare|report|profile each stop in one line
+    naming the read-only file system (exit 2); the run's files are untouched; nnpost info still reads it."""
+    g = CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "p" / "p"), "--dp", "0.05", "-q"])
+    assert g.exit_code == 0, g.output
+    with _tmpfs(tmp_path / "ro") as ro:
+        d = ro / "run"
+        r = CliRunner().invoke(nnsolve_main, [str(tmp_path / "p" / "p"), str(d), "--nsteps", "20", "--quiet",
+                                              "--threads", "1"])
+        assert r.exit_code == 0, r.output
+        before = sorted(str(p.relative_to(d)) for p in d.rglob("*"))
+        _remount_ro(ro)
+        for args in (["vtk"], ["compare", "--analytic", "layers"], ["report"], ["profile"]):
+            _one_line_error(CliRunner().invoke(nnpost_main, args + [str(d)]), "read-only file system",
+                            str(d / {"vtk": "vtk", "compare": "compare", "report": "report",
+                                     "profile": "profiles"}[args[0]]))
+        assert sorted(str(p.relative_to(d)) for p in d.rglob("*")) == before
+        assert CliRunner().invoke(nnpost_main, ["info", str(d)]).exit_code == 0
 
 
 def test_os_errors_of_nnpost_and_gencase_are_one_line(tmp_path, monkeypatch):
@@ -239,10 +284,13 @@ def test_gencase_parameter_checks_and_memory_refusal(tmp_path, monkeypatch):
     bad.write_text(src.replace('<parameter key="Boundary" value="1"', '<parameter key="Boundary" value="2"')
                    if 'key="Boundary"' in src else
                    src.replace("<parameters>", '<parameters><parameter key="Boundary" value="2" />', 1))
-    # Boundary=2 (mDBC): gencase generates the particles (the corpus has such cases); nnsolve refuses, in one line
-    assert CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "m" / "b"), "-q"]).exit_code == 0
-    _one_line_error(CliRunner().invoke(nnsolve_main, [str(tmp_path / "m" / "b"), str(tmp_path / "m" / "r"), "-q"]),
-                    "mDBC")
+    # a DualSPHysics value nnsolve cannot run: gencase writes the case (a warning naming the line), nnsolve refuses
+    g = CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"])
+    assert g.exit_code == 0 and "Bad_Def.xml:" in g.output and "mDBC" in g.output, g.output
+    _one_line_error(CliRunner().invoke(nnsolve_main, [str(tmp_path / "o" / "b"), str(tmp_path / "o" / "r"),
+                                                      "--quiet"]), "mDBC")
+    import shutil
+    shutil.rmtree(tmp_path / "o")
     # a lattice far beyond any memory: refused at once, naming the count and the bytes
     _one_line_error(CliRunner().invoke(gencase_main, [str(POISEUILLE_DEF), str(tmp_path / "o" / "p"), "-q",
                                                       "--dp", "1e-300"]), "nodes")
@@ -279,7 +327,8 @@ def test_every_used_key_is_read_by_resolve_options(monkeypatch):
         opts = resolve_options(case)
         phase_table(case, opts, 1)
     used = {k for k, p in P.PARAMETERS.items() if p.read}
-    assert used - read - set(P.PERIODIC_KEYS) == set()
+    modules = {"FlowType"}          # read by solver/modules.py, which refuses FlowType=2 naming the module
+    assert used - read - set(P.PERIODIC_KEYS) - modules == set()
     for key in ("SlipMode", "MDBCCorrector", "FtPause"):
         assert P.PARAMETERS[key].status == "ignored"
 
@@ -287,7 +336,7 @@ def test_every_used_key_is_read_by_resolve_options(monkeypatch):
 def test_table_checks():
     assert P.convert("TimeMax", "0.5") == 0.5
     for key, raw, text in [("TimeMax", "nan", "finite"), ("TimeMax", "0", "> 0"), ("Kernel", "3", "not one of"),
-                           ("Boundary", "3", "not one of"), ("MinFluidStop", "1.5", "between 0 and 1"),
+                           ("Boundary", "2", "not supported"), ("Boundary", "3", "not one of"), ("MinFluidStop", "1.5", "between 0 and 1"),
                            ("ViscousAveraging", "median", "not one of"), ("VerletSteps", "1.5", "not int")]:
         with pytest.raises(CaseError, match=text):
             P.convert(key, raw, where="--set")
@@ -316,3 +365,164 @@ def test_disk_full_on_a_real_small_tmpfs(tmp_path):
         assert len(parts) > 2 and _csv_parts(full / "run") in (parts, parts[:-1])
     finally:
         subprocess.run(["umount", str(full)], capture_output=True)
+
+
+# ------------------------------------------------------------------------- every number of a _Def.xml, mesh, points
+_LABELS = ("comment", "units_comment", "cmt", "unit_comment", "key", "name", "objname", "value0")
+
+
+def _numeric_attributes(text):
+    """(line number, start, end) of the value of every attribute of a _Def.xml that holds a number (labels and
+    comments aside), found in the raw text (a DualSPHysics file need not be well-formed XML: ``<!----x---->``)."""
+    import re
+    out = []
+    for n, line in enumerate(text.splitlines(keepends=True), 1):
+        if "<!--" in line or line.lstrip().startswith("<?xml"):
+            continue
+        for m in re.finditer(r'\b([A-Za-z_]\w*)\s*=\s*"([^"]*)"', line):
+            if m.group(1) in _LABELS:
+                continue
+            try:
+                float(m.group(2))
+            except ValueError:
+                continue
+            out.append((n, m.start(2), m.end(2), m.group(1)))
+    return out
+
+
+@pytest.mark.parametrize("case", ["CasePoiseuille", "CaseBinghamSlumpCoarse"])
+def test_every_numeric_def_attribute_is_checked_where_it_enters(tmp_path, case):
+    """Each numeric attribute of a real _Def.xml set to nan, then to -inf (one at a time): gencase refuses the case
+    in one located line (the file and the line of that element), before writing anything."""
+    from gencase.casedef import generate
+    lines = (ROOT / "cases" / case / f"{case}_Def.xml").read_text().splitlines(keepends=True)
+    sites = _numeric_attributes("".join(lines))
+    assert len(sites) > 20
+    bad = tmp_path / f"{case}_Def.xml"
+    unchecked = []
+    for n, i, j, attr in sites:
+        for val in ("nan", "-inf"):
+            bad.write_text("".join(lines[:n - 1] + [lines[n - 1][:i] + val + lines[n - 1][j:]] + lines[n:]))
+            dp = None if 'dp="' in lines[n - 1] and attr == "dp" else 0.05
+            try:
+                generate(bad, dp=dp)
+                unchecked.append(f"line {n} {attr}={val} accepted: {lines[n - 1].strip()[:70]}")
+            except CaseError as exc:
+                if not str(exc).startswith(f"{bad}:{n}:") or "\n" in str(exc):
+                    unchecked.append(f"line {n} {attr}={val}: {exc}")
+    assert not unchecked, "\n".join(unchecked)
+    n, i, j, attr = sites[0]
+    bad.write_text("".join(lines[:n - 1] + [lines[n - 1][:i] + "nan" + lines[n - 1][j:]] + lines[n:]))
+    _one_line_error(CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "o" / "b"), "-q"]), f"{bad}:{n}:")
+    assert not (tmp_path / "o").exists()
+
+
+def test_gravity_1e5_stops_with_a_diagnosis(tmp_path):
+    """The issue's reproduction: <gravity x="100000"> throws all the fluid out; the run used to write boundary-only
+    Parts and exit 0. It stops (exit 2) saying which particles were lost, when and why; every Part has its row."""
+    bad = tmp_path / "G_Def.xml"
+    bad.write_text(POISEUILLE_DEF.read_text().replace('<gravity x="0.1"', '<gravity x="100000"'))
+    assert '<gravity x="100000"' in bad.read_text()
+    g = CliRunner().invoke(gencase_main, [str(bad), str(tmp_path / "p" / "p"), "--dp", "0.05", "-q"])
+    assert g.exit_code == 0, g.output
+    r = CliRunner().invoke(nnsolve_main, [str(tmp_path / "p" / "p"), str(tmp_path / "d"), "--tmax", "2", "--tout",
+                                          "0.01", "--quiet", "--threads", "1"])
+    _one_line_error(r, "fluid particles excluded by t=", "the first, idp=")
+    parts = _all_readable(tmp_path / "d")
+    assert _csv_parts(tmp_path / "d") == parts
+    assert read_snapshot(list_parts(tmp_path / "d" / "data")[-1]).meta["reason"] == "parts-out"
+
+
+def _box_mesh_with(tmp_path, name, value):
+    import trimesh
+    m = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    v = np.array(m.vertices)
+    v[3, 1] = value
+    path = tmp_path / name
+    with np.errstate(invalid="ignore"):          # the exporter's face normals of a NaN vertex
+        trimesh.Trimesh(vertices=v, faces=m.faces, process=False).export(str(path))
+    return path
+
+
+@pytest.mark.parametrize("name, value", [("bad.stl", np.nan), ("bad.ply", np.inf), ("bad.stl", -np.inf)])
+def test_nonfinite_mesh_vertices_are_refused(tmp_path, name, value):
+    from gencase.meshfill import load_mesh
+    from gencase.shapes import GeometryError
+    path = _box_mesh_with(tmp_path, name, value)
+    with pytest.raises(GeometryError, match=f"mesh file '{name}': [0-9]+ vertices are not finite numbers"):
+        load_mesh(path)
+    good = _box_mesh_with(tmp_path, "good" + name[3:], 0.1)
+    assert np.isfinite(load_mesh(good).vertices).all()
+
+
+def test_nonfinite_points_file_is_refused(tmp_path):
+    from gencase.bathymetry import read_points
+    from gencase.shapes import GeometryError
+    f = tmp_path / "pts.xyz"
+    f.write_text("0 0 0\n1 0 0\n# a comment\n0 1 nan\n")
+    with pytest.raises(GeometryError, match=r"pts.xyz:4: x y z must be finite numbers"):
+        read_points(f)
+    f.write_text("0 0 0\n1 0 0\n0 1 1e400\n")
+    with pytest.raises(GeometryError, match=r"pts.xyz:3:"):
+        read_points(f)
+    f.write_text("0 0 0\n1 0 0\n0 1 2\n")
+    assert read_points(f).shape == (3, 3)
+
+
+# --------------------------------------------------------------------------------- kill -9 at the worst moment
+def _kill_in_the_csv_window(cmd, dirout, min_part, timeout=120.0):
+    """Run ``cmd`` (an nnsolve) and SIGKILL it as soon as Part ``min_part`` or a later one has been renamed into
+    data/ and the temporary file of the Run.csv that follows it appears: the moment between a Part's rename and the
+    rename of its Run.csv. Returns the newest Part number seen (None when the run ended first)."""
+    data = Path(dirout) / "data"
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    try:
+        while proc.poll() is None and time.monotonic() - t0 < timeout:
+            parts = [int(n[5:9]) for n in (os.listdir(data) if data.is_dir() else ()) if
+                     n.startswith("Part_") and n.endswith(".npz")]
+            if parts and max(parts) >= min_part and any(n.startswith(".Run.csv.") for n in os.listdir(dirout)):
+                proc.send_signal(signal.SIGKILL)
+                proc.wait()
+                return max(parts)
+            time.sleep(0.0005)
+        return None
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_kill_9_between_a_parts_rename_and_its_csv_row(tmp_path):
+    """A real kill -9 of nnsolve (a subprocess) in the window between a Part's rename and the Run.csv update, up to
+    three times in one run (at least two must land there: the newest Part's row missing from Run.csv right after
+    the kill, where the issue says the row was lost for good), --resume restores it from the Part's meta, removes
+    the temporary files, and the finished run has every Part, each with its row, and the same final Part as a run
+    never killed (same thread count)."""
+    base = _tank(tmp_path, TimeMax=0.04, TimeOut=0.002)
+    nnsolve = str(Path(sys.executable).parent / "nnsolve")
+    ref = tmp_path / "ref"
+    assert subprocess.run([nnsolve, str(base), str(ref), "--quiet", "--threads", "1"]).returncode == 0
+    d = tmp_path / "run"
+    cmd = [nnsolve, str(base), str(d), "--quiet", "--threads", "1"]
+    landed, kills, k = 0, 0, 2
+    while landed < 3 and k <= 17:                 # a kill may come just after the CSV's rename: try again later on
+        seen = _kill_in_the_csv_window(cmd, d, k)
+        assert seen is not None, "the run finished before the kill"
+        kills += 1
+        rows = _csv_parts(d) if (d / "Run.csv").is_file() else []
+        parts = [int(p.stem[5:]) for p in list_parts(d / "data")]
+        landed += parts[-1] not in rows           # the newest Part has no row yet: the kill hit the window
+        assert set(rows) <= set(parts)
+        cmd = [nnsolve, "--resume", str(d), "--quiet"]
+        k = seen + 3
+    assert landed >= 2, f"only {landed} of {kills} kills landed between a Part's rename and its Run.csv row"
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    log = (d / "Run.log").read_text()
+    assert "recovered from the Parts" in log and "temporary file" in log
+    parts = _all_readable(d)
+    assert parts == list(range(21)) and _csv_parts(d) == parts
+    a, b = read_snapshot(d / "data" / "Part_0020.npz"), read_snapshot(ref / "data" / "Part_0020.npz")
+    for key in b.arrays:
+        assert np.array_equal(a.arrays[key], b.arrays[key]), key
