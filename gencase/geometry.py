@@ -135,23 +135,9 @@ def parse_layers(layers) -> list[float]:
 
 def _parse_mask(mask, nbits: int, what: str) -> int:
     """A part mask as an int bit set: an int, an iterable of ints, or a string such as ``"1 | 2"`` (bitwise or)."""
-    if mask is None:
-        return 0
-    if isinstance(mask, str):
-        parts = [p.strip() for p in mask.split("|") if p.strip()]
-    elif np.isscalar(mask):
-        parts = [mask]
-    else:
-        parts = list(mask)
     value = 0
-    for p in parts:
-        try:
-            fp = float(p)
-        except (TypeError, ValueError):
-            raise GeometryError(f"{what} mask must be integers combined with '|', got {mask!r}") from None
-        if fp != int(fp) or fp < 0:
-            raise GeometryError(f"{what} mask must be non-negative integers, got {mask!r}")
-        value |= int(fp)
+    for code in _parse_ids(mask, what, "integers"):
+        value |= code
     if value >= 1 << nbits:
         raise GeometryError(f"{what} mask {mask!r} has codes beyond {(1 << nbits) - 1} "
                             f"(valid bits: {', '.join(str(1 << b) for b in range(nbits))})")
@@ -926,8 +912,9 @@ def _positive(v, what: str) -> float:
     return f
 
 
-def _parse_ids(mask, what: str) -> list[int]:
-    """Face numbers ``"1 | 2 | 6"`` (or an int / iterable of ints)."""
+def _parse_ids(mask, what: str, kind: str = "face numbers") -> list[int]:
+    """Non-negative integers ``"1 | 2 | 6"`` (or an int / iterable of ints): face numbers, or the codes that
+    :func:`_parse_mask` ors together."""
     if mask is None:
         return []
     if isinstance(mask, str):
@@ -941,7 +928,7 @@ def _parse_ids(mask, what: str) -> list[int]:
         try:
             fp = float(p)
         except (TypeError, ValueError):
-            raise GeometryError(f"{what} mask must be face numbers combined with '|', got {mask!r}") from None
+            raise GeometryError(f"{what} mask must be {kind} combined with '|', got {mask!r}") from None
         if fp != int(fp) or fp < 0:
             raise GeometryError(f"{what} mask must be non-negative integers, got {mask!r}")
         out.append(int(fp))
