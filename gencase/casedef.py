@@ -1034,11 +1034,12 @@ def resolve_domain(rd: _Reader, pos, h, dp, dim, posy, params, sd_el):
     if "DomainFixed" in params:
         try:
             vals = [float(v) for v in str(params["DomainFixed"]).split(":")]
-            if len(vals) != 6:
+            if len(vals) != 6 or not all(math.isfinite(v) for v in vals):
                 raise ValueError
         except ValueError:
-            raise rd.error(rd.param_elements["DomainFixed"], "DomainFixed is xmin:ymin:zmin:xmax:ymax:zmax") \
-                from None
+            raise rd.error(rd.param_elements["DomainFixed"],
+                           f"DomainFixed='{params['DomainFixed']}' is not xmin:ymin:zmin:xmax:ymax:zmax (six finite "
+                           "numbers)") from None
         dmin[:], dmax[:] = vals[:3], vals[3:]
     for k, a in enumerate("XYZ"):
         for b, arr in (("min", dmin), ("max", dmax)):

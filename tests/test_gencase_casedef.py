@@ -634,3 +634,20 @@ def test_constantsdef_warnings_and_aliases(tmp_path):
 def test_lattice_bcc_is_refused_at_lattice(tmp_path):
     fails(tmp_path, "<lattice", r"<lattice>: .*body-centred",
           constants=CONSTANTS + '\n<lattice bound="2" fluid="1" />')
+
+
+@pytest.mark.parametrize("value", ["-10:-10:-10:10:10:nan", "-10:-10:-10:10:inf:10", "-inf:-10:-10:10:10:10",
+                                   "-10:-10:-10:10:10", "-10:-10:-10:10:10:1O", "-10:-10:-10:10:10:10:10"])
+def test_domain_fixed_refuses_a_nonfinite_or_malformed_component(tmp_path, value):
+    """The deprecated DomainFixed="xmin:ymin:zmin:xmax:ymax:zmax": six finite numbers, else the located one-line
+    error at its <parameter> (a NaN limit would make every particle fall out of the domain at the first step)."""
+    params = PARAMETERS + f'\n<parameter key="DomainFixed" value="{value}" />'
+    fails(tmp_path, 'key="DomainFixed"', rf"<parameter>.*DomainFixed='{re.escape(value)}' is not "
+                                         r"xmin:ymin:zmin:xmax:ymax:zmax \(six finite numbers\)", parameters=params)
+
+
+def test_domain_fixed_finite_is_taken(tmp_path):
+    params = PARAMETERS + '\n<parameter key="DomainFixed" value="-10:-10:-10:10:10:10" />'
+    g, warns = gen(tmp_path, parameters=params)
+    assert any("'DomainFixed' is deprecated" in w for w in warns)
+    assert g.case.domain_min[0] == -10.0 and g.case.domain_max[2] == 10.0
