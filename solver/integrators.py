@@ -141,7 +141,8 @@ def symplectic_corrector(pos, vel, rho, pos0, vel0, rho0, ace, ar, shs, ph, img,
 def verlet_step(pos, vel, rho, velm1, rhom1, ace, ar, shs, ph, img, m, nph, dt, euler, rhob0,
                 shift_on, shc, tfs, cap, rmin, rmax, dmin, dmax, isper, dim, movlim, out):
     """One Verlet step from the forces at n. The new v, ρ are written into ``velm1``, ``rhom1`` (the caller then
-    swaps them with ``vel``, ``rho``); positions are updated in place. Returns (excluded, non-finite) counts."""
+    swaps them with ``vel``, ``rho``); positions are updated in place, except that a particle with a non-finite new
+    value keeps its old position. Returns (excluded, non-finite) counts."""
     nout = 0
     nbad = 0
     for i in prange(m):
@@ -183,6 +184,10 @@ def verlet_step(pos, vel, rho, velm1, rhom1, ace, ar, shs, ph, img, m, nph, dt, 
         if code < 0 or not (math.isfinite(velm1[i, 0]) and math.isfinite(velm1[i, 1])
                             and math.isfinite(velm1[i, 2])):
             nbad += 1
+            # a failed particle keeps the position its forces were evaluated at (for the diagnosis)
+            pos[i, 0] = x0
+            pos[i, 1] = y0
+            pos[i, 2] = z0
         elif code > 0:
             out[i] = code
             nout += 1

@@ -673,6 +673,70 @@ class ForceEvaluator:
                     out["shifting"][lo:hi] += self.bsh[k]
         return out
 
+    def momentum_terms_at(self, i: int, pos, vel, rho, press, eta, ph, img, m: int) -> dict[str, np.ndarray]:
+        """The momentum sum of particle ``i`` split into its pair terms, re-evaluated from Python for a diagnosis
+        after a failure (never in the step loop): ``pressure`` (the pressure gradient, Monaghan 1992, with the
+        cubic-spline tensile correction) and ``viscous`` (the scheme's operator, :data:`VISC_NAMES`), each
+        -Σ_j m_j f_ij [m/s²] in float64, shape (3,).
+
+        The same pair terms as :func:`_force_body` (:mod:`solver.terms`, :func:`pair_etas`, the wall rules of
+        :mod:`solver.boundary`, called on scalars), over the neighbours of ``i`` found by brute force (all particles
+        within the kernel reach 2h, O(m) numpy distances), with the pair rules of the pass (no wall–wall and no
+        image–image pair; a wall particle gets no momentum)."""
+        s, kc, tab, prm = self.scheme, self.kc, self.tab, self.prm
+        KERNEL, VISC, nph, vavg = s.kernel, s.force_operator, self.nph, int(self.iprm[I_VAVG])
+        h = float(kc[0])
+        eta2, pnorm, vnorm = float(prm[P_ETA2]), float(prm[P_PNORM]), float(prm[P_VNORM])
+        alpha0, bfac = float(prm[P_ALPHA]), float(prm[P_BFAC])
+        out = {"pressure": np.zeros(3), "viscous": np.zeros(3)}
+        pi = int(ph[i])
+        bi, gi = bool(is_boundary(pi, nph)), bool(img[i] != 0)
+        if not receives_momentum(bi) or gi:
+            return out
+        with np.errstate(all="ignore"):
+            d = np.asarray(pos[i, :3], np.float64) - np.asarray(pos[:m], np.float64)
+            r2a = np.einsum("ij,ij->i", d, d)
+            near = (r2a < 4.0 * h * h) & (r2a >= 1e-18)
+        near[i] = False
+        xi = np.asarray(pos[i], np.float64)
+        vi = np.asarray(vel[i], np.float64)
+        rhoi, pri, etai = float(rho[i]), float(press[i]), float(eta[i])
+        irhoi = 1.0 / rhoi
+        ci = float(tab[T_CS, pi])
+        tci = tensile_coef(pri, irhoi) if KERNEL == CUBIC else 0.0
+        with np.errstate(all="ignore"):
+            for j in np.nonzero(near)[0]:
+                pj = int(ph[j])
+                bj = bool(is_boundary(pj, nph))
+                if (bi and bj) or (gi and img[j] != 0):
+                    continue
+                dx, dy, dz = (float(v) for v in xi - np.asarray(pos[j], np.float64))
+                dvx, dvy, dvz = (float(v) for v in vi - np.asarray(vel[j], np.float64))
+                r2 = dx * dx + dy * dy + dz * dz
+                r = math.sqrt(r2)
+                F = float(kernel_f(KERNEL, r, kc))
+                dot = dvx * dx + dvy * dy + dvz * dz
+                rhoj, prj = float(rho[j]), float(press[j])
+                irhoj = 1.0 / rhoj
+                mj = float(tab[T_MASS, pj])
+                pfac = pressure_factor(pri, prj, irhoi, irhoj, pnorm)
+                if KERNEL == CUBIC:
+                    pfac += tensile_factor(KERNEL, r, kc) * (tci + tensile_coef(prj, irhoj))
+                out["pressure"] -= mj * pfac * F * np.array((dx, dy, dz))
+                if VISC == VISC_ARTIFICIAL:
+                    cj = float(tab[T_CS, pj])
+                    q = visc_artificial(dot, 1.0 / (r2 + eta2), h, pair_alpha(alpha0, bfac, bi or bj), max(ci, cj),
+                                        rhoi + rhoj, F, dx, dy, dz)
+                else:
+                    ei, ej = pair_etas(VISC, tab, eta, j, pi, pj, bi, bj, etai, dvx, dvy, dvz, dx, dy, dz, r2)
+                    ei, ej = wall_etas(ei, ej, bi, bj, rhoi, rhoj, irhoi, irhoj)
+                    if VISC == VISC_STRESS or VISC == VISC_STRESS_FDA:
+                        q = visc_stress(ei, ej, rhoi, rhoj, vnorm * F, dvx, dvy, dvz, dx, dy, dz, dot, r2, vavg)
+                    else:
+                        q = visc_morris(ei, ej, rhoi, rhoj, vnorm * F, dvx, dvy, dvz, vavg)
+                out["viscous"] += mj * np.array(q, np.float64)
+        return out
+
     @property
     def pair_eta_max(self) -> float:
         """The largest pair η of the last pass (law per pair) [m²/s]."""

@@ -28,6 +28,9 @@ from .neighbours import CellList, Grid
 from .state import SYMPLECTIC_EXTRA, VERLET_EXTRA, Particles
 from .timestep import TimeStep
 
+#: the momentum sum in a NaN diagnosis before its split into pair terms (:meth:`Simulation._momentum_split`)
+MOMENTUM = "momentum (pressure gradient + viscous force)"
+
 
 @dataclass
 class Domain:
@@ -414,7 +417,7 @@ class Simulation:
                                                           p.shs, p.ph, p.img, p.m, self.nph, dt, self.rhob0,
                                                           *shift_args, *check_args)
             if nbad:
-                self._diagnose(prev_pos=p.pos0)
+                self._diagnose(prev_pos=p.pos0, dt=dt)
             if self.implicit:
                 self.visc_solver.solve(self, dt)
             dt_h, lim_h = self._dt_from(mx_h)
@@ -437,7 +440,7 @@ class Simulation:
             p.swap("vel", "velm1")
             p.swap("rho", "rhom1")
             if nbad:
-                self._diagnose(prev_pos=None)
+                self._diagnose(prev_pos=None, dt=dt)
         if self.tab.state_names:
             # the laws' own update of the per-particle state over the step, from γ̇ of its last rheology pass
             rheology.law_update_state(self.tabarr, interactions.T_LAW, p.ph, p.img, p.m, self.nph, self.gdot, p.rst,
@@ -486,8 +489,9 @@ class Simulation:
                               "rho": p.rho[k].copy(), "ph": p.ph[k].copy(), "reason": p.out[k].copy(),
                               "time": np.full(k.size, self.t), **self._state_arrays(k)})
 
-    def _diagnose(self, prev_pos) -> None:
-        """Name the first particle (lowest idp) with a non-finite value and stop the run."""
+    def _diagnose(self, prev_pos, dt: float) -> None:
+        """Name the first particle (lowest idp) with a non-finite value and stop the run (``dt``: the failed
+        step's)."""
         p = self.p
         m = p.m
         real = p.img[:m] == 0
@@ -503,12 +507,12 @@ class Simulation:
         what = ", ".join(name for name, v in checks.items() if v[i])
         where = prev_pos[i] if prev_pos is not None and np.all(np.isfinite(prev_pos[i])) else p.pos[i]
         kind = TYPE_NAMES[int(self.type_of[p.idp[i]])]
-        term, advice = self._nonfinite_term(i)
+        term, advice = self._nonfinite_term(i, dt)
         raise RunError(f"non-finite {what} at step {self.nstep + 1} (t={self.t:.6g} s, dt={self.last_dt:.3g} s): "
                        f"{kind} particle idp={p.idp[i]} near ({where[0]:.6g}, {where[1]:.6g}, {where[2]:.6g}); "
                        f"{idx.size} particle(s) affected; {term} — {advice}")
 
-    def _nonfinite_term(self, i: int) -> tuple[str, str]:
+    def _nonfinite_term(self, i: int, dt: float) -> tuple[str, str]:
         """Which term of the last evaluation went non-finite first, and what to try.
 
         A diagnosis after the failure, from what the last force pass left (η and p of the particles, the per-thread
@@ -539,7 +543,7 @@ class Simulation:
             f = self.forces.particle_sums(m)
             sums = (("continuity (density rate)", f["continuity"]), ("density diffusion", f["density_diffusion"]),
                     ("shifting", None if f["shifting"] is None else f["shifting"].sum(axis=-1)),
-                    ("momentum (pressure gradient + viscous force)", f["momentum"].sum(axis=-1)))
+                    (MOMENTUM, f["momentum"].sum(axis=-1)))
         bad = [(name, ~np.isfinite(v)) for name, v in sums if v is not None and not np.all(np.isfinite(v[real]))]
         if bad:
             at_i = [name for name, mask in bad if mask[i]]
@@ -547,10 +551,68 @@ class Simulation:
             where = f"idp={int(p.idp[i])}" if at_i else first(bad[0][1])
             advice = {"density diffusion": "lower DensityDTvalue", "shifting": "lower |ShiftCoef|"}.get(
                 names[0], "try a smaller CFL or DtFixed (the 32-bit force sums overflow above 3.4e38)")
+            if names[0] == MOMENTUM and at_i:
+                split = self._momentum_split(i, dt)
+                if split is not None:
+                    return split
             return f"term(s) that went non-finite: {', '.join(names)} (at {where})", advice
         ace = f["momentum"][i]
         return (f"the terms were finite (|a|={float(np.linalg.norm(ace)):.3g} m/s^2 at the particle): the update "
                 "overflowed", "try a smaller CFL or DtFixed")
+
+    def _pass_state(self, dt: float):
+        """x, v, ρ of the particles as the last force pass saw them, rebuilt after a failed step (for
+        :meth:`_momentum_split`): the integrators overwrite them. Periodic images are untouched by the integrators.
+        Symplectic: x^½ = x^n + ½dt v^n exactly (walls x^n); v and ρ are those of the step's start v^n, ρ^n (v^½,
+        ρ^½ are overwritten by the corrector; p and η of the pass are kept). Verlet: v, ρ of the pass exactly
+        (``velm1``, ``rhom1`` after the swap); x = x^{n+1} - dt v - ½dt² a (the shifting displacement left out), a
+        failed particle keeps its x (:func:`solver.integrators.verlet_step`)."""
+        p, m = self.p, self.p.m
+        fluid = (p.img[:m] == 0) & ~boundary_mask(p.ph[:m], self.nph)
+        real = p.img[:m] == 0
+        with np.errstate(all="ignore"):
+            if self.scheme.symplectic:
+                pos = p.pos[:m].astype(np.float64)
+                vel = p.vel[:m].astype(np.float64)
+                rho = p.rho[:m].astype(np.float64)
+                pos[real], vel[real], rho[real] = p.pos0[:m][real], p.vel0[:m][real], p.rho0[:m][real]
+                pos[fluid] += 0.5 * dt * p.vel0[:m][fluid].astype(np.float64)
+            else:
+                vel = p.velm1[:m].astype(np.float64)
+                rho = p.rhom1[:m].astype(np.float64)
+                pos = p.pos[:m].astype(np.float64)
+                moved = fluid & np.all(np.isfinite(p.vel[:m]), axis=1) & np.isfinite(p.rho[:m])
+                pos[moved] -= dt * vel[moved] + 0.5 * dt * dt * p.ace[:m][moved].astype(np.float64)
+        return pos, vel, rho
+
+    def _momentum_split(self, i: int, dt: float) -> tuple[str, str] | None:
+        """The momentum sum of particle ``i`` that went non-finite, split into its pair terms
+        (:meth:`solver.interactions.ForceEvaluator.momentum_terms_at` at :meth:`_pass_state`): names the first
+        that is non-finite or beyond the float32 range of the pass's sums (3.4e38), pressure gradient first, with
+        advice for it; None if the re-evaluation cannot tell (the state itself not finite, or both finite)."""
+        p, m = self.p, self.p.m
+        pos, vel, rho = self._pass_state(dt)
+        if not (np.all(np.isfinite(pos[i])) and np.all(np.isfinite(vel[i])) and np.isfinite(rho[i])):
+            return None
+        t = self.forces.momentum_terms_at(i, pos, vel, rho, p.press, p.eta, p.ph, p.img, m)
+        big = float(np.finfo(np.float32).max)
+        with np.errstate(all="ignore"):
+            mag = {k: float(np.linalg.norm(v)) if np.all(np.isfinite(v)) else math.inf for k, v in t.items()}
+        sizes = f"|a_p|={mag['pressure']:.3g}, |a_visc|={mag['viscous']:.3g} m/s^2"
+        idp = int(p.idp[i])
+        if not mag["pressure"] < big:
+            return (f"the term that went non-finite: momentum, the pressure gradient (at idp={idp}; {sizes})",
+                    f"the step is beyond the CFL limit or the pressure too large: try a smaller CFL (CFLnumber) or "
+                    f"DtFixed (dt={dt:.3g} s), a larger sound speed (CoefSound) or stronger density diffusion")
+        if not mag["viscous"] < big:
+            op = interactions.VISC_NAMES[self.scheme.force_operator]
+            term = f"the term that went non-finite: momentum, the viscous force ({op} operator; at idp={idp}; {sizes})"
+            if self.scheme.force_operator == interactions.VISC_ARTIFICIAL:
+                return term, f"lower the artificial viscosity Visco or the step (dt={dt:.3g} s: CFLnumber, DtFixed)"
+            return term, (f"the step is beyond the explicit viscous limit h^2/(eta_max RelaxationDt) = "
+                          f"{self.ts.dt_visc:.3g} s (dt={dt:.3g} s): drop or lower DtFixed, cap the viscosity "
+                          "(ViscoCap) or use --viscous implicit")
+        return None
 
     # -- output ----------------------------------------------------------------------------------------------------
     def field_by_idp(self, name: str) -> np.ndarray:

@@ -9,6 +9,7 @@ import csv
 import errno
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -526,3 +527,81 @@ def test_kill_9_between_a_parts_rename_and_its_csv_row(tmp_path):
     a, b = read_snapshot(d / "data" / "Part_0020.npz"), read_snapshot(ref / "data" / "Part_0020.npz")
     for key in b.arrays:
         assert np.array_equal(a.arrays[key], b.arrays[key]), key
+
+
+def _blow_up(case, snap, poison):
+    """Three good steps, then ``poison(sim, k)`` at the 21st real fluid particle k; the next step must stop with a
+    RunError: its one-line message."""
+    from nnsph.errors import RunError
+    from solver.config import resolve_options
+    from solver.simulation import Simulation
+    sim = Simulation(case, resolve_options(case), snap)
+    for _ in range(3):
+        sim.advance()
+    m = sim.p.m
+    k = np.nonzero((sim.type_of[sim.p.idp[:m]] == 3) & (sim.p.img[:m] == 0))[0][20]
+    poison(sim, k)
+    with pytest.raises(RunError) as exc:
+        sim.advance()
+    msg = str(exc.value)
+    assert "\n" not in msg and "non-finite" in msg, msg
+    return sim, msg
+
+
+def test_nan_diagnosis_names_the_viscous_term():
+    """A huge laminar viscosity (ν = 1e4 m²/s, Morris) stepped far above the explicit viscous limit h²/ν (the
+    CFL step is ~350 × larger) with one particle's velocity far out of range: the viscous pair terms of its
+    neighbours overflow the 32-bit momentum sums while the pressure gradient stays small. The diagnosis re-evaluates
+    the pair terms of solver.terms at the failing particle and names the viscous force with its operator, and the
+    advice is the viscous one (the limit, ViscoCap, --viscous implicit)."""
+    from solver_helpers import channel_case
+    case, snap = channel_case(dp=0.1, nu=1e4, params={"StepAlgorithm": 1, "Shifting": 0, "DensityDT": 0,
+                                                      "RhopOutMin": 0.0})
+
+    def poison(sim, k):
+        sim.p.vel[k] = (1e33, 0.0, 0.0)
+    sim, msg = _blow_up(case, snap, poison)
+    assert "the term that went non-finite: momentum, the viscous force (morris operator;" in msg, msg
+    assert "pressure gradient" not in msg and "--viscous implicit" in msg and "ViscoCap" in msg, msg
+    assert f"h^2/(eta_max RelaxationDt) = {sim.h * sim.h / 1e4:.3g} s" in msg, msg
+    a_p = float(re.search(r"\|a_p\|=([^,]+),", msg).group(1))
+    assert a_p < 1e30, msg                            # the pressure term was finite and small
+
+
+def test_nan_diagnosis_names_the_pressure_term():
+    """A fluid at rest with one density far below ρ0 (1e-300 kg/m³: its pressure is the finite -B, but
+    P/(ρ_iρ_j) is not): the pressure-gradient pair terms overflow while the (artificial) viscous ones are zero; the
+    diagnosis names the pressure gradient and gives the CFL / sound-speed advice."""
+    case, snap = tank_case(dp=0.04, width=0.32, height=0.4, fluid_h=0.2,
+                           params={"StepAlgorithm": 1, "DensityDT": 0, "TimeMax": 1, "TimeOut": 0.1})
+
+    def poison(sim, k):
+        sim.p.vel[:] = 0.0
+        sim.p.velm1[:] = 0.0
+        sim.p.rho[k] = 1e-300
+    _, msg = _blow_up(case, snap, poison)
+    assert "the term that went non-finite: momentum, the pressure gradient (at idp=" in msg, msg
+    assert "|a_p|=inf" in msg and "|a_visc|=0 m/s^2" in msg and "viscous force" not in msg, msg
+    assert "CFL" in msg and "sound speed" in msg, msg
+
+
+def test_momentum_terms_at_equal_the_force_pass():
+    """The split is the force pass's own sum: at every real fluid particle of a moving tank, pressure + viscous of
+    ForceEvaluator.momentum_terms_at (brute-force neighbours, Python calls of the pair terms) equals the 32-bit
+    momentum sum of the last pass (particle_sums) to float32 rounding."""
+    from solver.config import resolve_options
+    from solver.simulation import Simulation
+    for visc in (1, 2):
+        case, snap = tank_case(dp=0.04, width=0.32, height=0.4, fluid_h=0.2,
+                               params={"ViscoTreatment": visc, "Visco": 0.1, "TimeMax": 1, "TimeOut": 0.1})
+        sim = Simulation(case, resolve_options(case), snap)
+        for _ in range(5):
+            sim.advance()
+        sim.evaluate()
+        p, m = sim.p, sim.p.m
+        ref = sim.forces.particle_sums(m)["momentum"]
+        fluid = np.nonzero((sim.type_of[p.idp[:m]] == 3) & (p.img[:m] == 0))[0]
+        scale = np.abs(ref[fluid]).max()
+        for i in fluid[::7]:
+            t = sim.forces.momentum_terms_at(int(i), p.pos, p.vel, p.rho, p.press, p.eta, p.ph, p.img, m)
+            np.testing.assert_allclose(t["pressure"] + t["viscous"], ref[i], rtol=0, atol=1e-5 * scale)
