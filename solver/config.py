@@ -170,8 +170,6 @@ def resolve_options(case: Case) -> Options:
     kernel = p("Kernel")
     step = p("StepAlgorithm")
     verlet_steps = int(p("VerletSteps"))
-    if p("Boundary") != 1:    # the table refuses 2 (mDBC) wherever nnsolve reads it; gencase writes it with a warning
-        raise _err(case, "Boundary", "only 1 (DBC) is implemented in nnsolve")
     rt = p("RheologyTreatment")
     vt = p("ViscoTreatment")
     if vt == VISC_STRESS and rt != 2:
