@@ -11,7 +11,7 @@ import numpy as np
 from conftest import lattice, make_constants, make_phase
 from conftest import make_case as conftest_make_case
 from nnsph.case import Block, Case, Phase
-from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, Snapshot
+from nnsph.snapshot import TYPE_FIXED, TYPE_FLUID, Snapshot, write_snapshot
 
 
 def make_case(name="T", dim=2, dp=0.01, coefh=1.0, gravity=(0.0, 0.0, -9.81), rhop0=1000.0, cs0=20.0,
@@ -176,3 +176,14 @@ def profile_error(z, u, dp, t, g, nu, gap):
     zb = np.array([z[bins == b].mean() for b in keys])
     ref = morris_series(zb, t, g, nu, gap)
     return float(np.linalg.norm(ub - ref) / np.linalg.norm(ref))
+
+
+def write_case_files(tmp_path, case, snap, name="T"):
+    """Write ``case`` and its initial state as ``tmp_path/out/NAME.xml`` + ``.npz`` (what gencase writes);
+    returns ``tmp_path/out/NAME``, the CASE argument of nnsolve."""
+    d = tmp_path / "out"
+    d.mkdir(exist_ok=True)
+    case.name = name
+    case.write(d / f"{name}.xml")
+    write_snapshot(d / f"{name}.npz", snap.arrays, snap.meta)
+    return d / name

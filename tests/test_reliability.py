@@ -30,7 +30,7 @@ from nnsph.snapshot import list_parts, read_snapshot, write_snapshot
 from postprocess.cli import main as nnpost_main
 from solver.cli import main as nnsolve_main
 from solver.run import Progress, RunRequest, _hms, run
-from solver_helpers import tank_case
+from solver_helpers import tank_case, write_case_files
 
 ROOT = Path(__file__).resolve().parents[1]
 POISEUILLE_DEF = ROOT / "cases" / "CasePoiseuille" / "CasePoiseuille_Def.xml"
@@ -40,12 +40,7 @@ def _tank(tmp_path, name="T", **params):
     p = {"DensityDT": 2, "Visco": 0.1, "TimeMax": 0.02, "TimeOut": 0.005}
     p.update(params)
     case, snap = tank_case(dp=0.04, width=0.32, height=0.4, fluid_h=0.2, params=p)
-    d = tmp_path / "out"
-    d.mkdir(exist_ok=True)
-    case.name = name
-    case.write(d / f"{name}.xml")
-    write_snapshot(d / f"{name}.npz", snap.arrays, snap.meta)
-    return d / name
+    return write_case_files(tmp_path, case, snap, name)
 
 
 def _one_line_error(r, *texts, code=2):

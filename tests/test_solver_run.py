@@ -19,17 +19,9 @@ from nnsph.snapshot import list_parts, read_snapshot, write_snapshot
 from solver.cli import main
 from solver.run import RunRequest, run
 from solver_helpers import channel_case, tank_case
+from solver_helpers import write_case_files as _write_case
 
 NNSOLVE = str(Path(sys.executable).with_name("nnsolve"))
-
-
-def _write_case(tmp_path, case, snap, name="T"):
-    d = tmp_path / "out"
-    d.mkdir(exist_ok=True)
-    case.name = name
-    case.write(d / f"{name}.xml")
-    write_snapshot(d / f"{name}.npz", snap.arrays, snap.meta)
-    return d / name
 
 
 def _tank(tmp_path, **params):
